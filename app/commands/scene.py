@@ -1,0 +1,8 @@
+"""fsunav scene ... (to be filled in)."""
+
+from __future__ import annotations
+
+import typer
+
+app = typer.Typer(no_args_is_help=True)
+episodes_app = typer.Typer(no_args_is_help=True)
