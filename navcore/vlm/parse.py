@@ -1,0 +1,419 @@
+"""Tolerant parsing of VLM answers into typed results.
+
+Real answers are messy (see ``shared/fixtures/vlm/``): JSON inside Markdown
+fences, tab indentation, prose before or after, a bare object instead of a
+list, ``bbox_2d`` / ``bbox`` / ``box`` keys, legacy Qwen2-VL box tokens, and
+three coordinate conventions:
+
+- ``rel1000``: Qwen3-VL (and Qwen2-VL tokens): 0-1000 relative to width and
+  height, whatever the image size: ``x_px = x * W / 1000``.
+- ``pixels``: Qwen2.5-VL: absolute pixels *of the resized frame the model saw*
+  (``model_size``), mapped back to the caller's frame.
+- ``unit``: 0-1 floats; used whenever every box value of an answer is a float
+  in [0, 1], whatever the configured convention.
+
+Every parser raises :class:`ParseError` (with a reason a person can read) when
+the answer cannot be read; callers turn that into a failed ``VLMCall`` with a
+safe result. A well-formed empty answer (``[]``) is not an error.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any
+
+from navcore.types import RELATIONS, ContextRelation, Detection, Relation, TargetProfile, Verdict
+
+COORDS = ("rel1000", "pixels", "unit")
+_BOX_KEYS = ("bbox_2d", "bbox", "box", "box_2d", "bounding_box")
+_POINT_KEYS = ("point_2d", "point", "waypoint_2d", "xy")
+_LABEL_KEYS = ("label", "name", "category", "object", "class")
+_LIST_KEYS = ("detections", "objects", "boxes", "results", "items")
+
+_FENCE = re.compile(r"```[a-zA-Z]*\s*(.*?)(?:```|$)", re.DOTALL)
+_BOX_TOKENS = re.compile(
+    r"(?:<\|object_ref_start\|>(?P<label>.*?)<\|object_ref_end\|>)?\s*"
+    r"<\|box_start\|>\s*\(\s*(?P<x1>-?\d+(?:\.\d+)?)\s*,\s*(?P<y1>-?\d+(?:\.\d+)?)\s*\)\s*,\s*"
+    r"\(\s*(?P<x2>-?\d+(?:\.\d+)?)\s*,\s*(?P<y2>-?\d+(?:\.\d+)?)\s*\)\s*<\|box_end\|>",
+    re.DOTALL,
+)
+_FLAT_OBJECT = re.compile(r"\{[^{}]*\}")
+_YES_NO_START = re.compile(r"^[\W_]*(yes|no)\b", re.IGNORECASE)
+_YES_NO_KEYED = re.compile(r"\b(?:answer|verdict)\b\W{0,4}(yes|no)\b", re.IGNORECASE)
+
+# Synonyms models use for our four relations.
+_RELATION_WORDS = {
+    "on": "on", "on top of": "on", "on_top_of": "on", "atop": "on", "above": "on",
+    "under": "under", "below": "under", "beneath": "under", "underneath": "under",
+    "next to": "next to", "next_to": "next to", "beside": "next to", "near": "next to",
+    "by": "next to", "adjacent to": "next to", "close to": "next to",
+    "in": "in", "inside": "in", "within": "in", "in front of": None, "behind": None,
+}
+
+
+class ParseError(ValueError):
+    """A model answer that cannot be read; the message says why."""
+
+
+def coords_for_model(model: str) -> str:
+    """The box convention a model family answers in (see the module docstring)."""
+    m = model.lower().replace("_", "").replace(" ", "")
+    if "qwen2.5-vl" in m or "qwen2.5vl" in m or "qwen25vl" in m:
+        return "pixels"
+    # Qwen3-VL (and Qwen2-VL's box tokens) use 0-1000; for other families a
+    # unit-float answer is recognised automatically whatever this says.
+    return "rel1000"
+
+
+def _snippet(text: str, n: int = 80) -> str:
+    t = " ".join(text.split())
+    return t if len(t) <= n else t[: n - 3] + "..."
+
+
+# ------------------------------------------------------------------ JSON extraction
+
+
+def extract_json(text: str) -> Any:
+    """The first JSON value in a model answer (fenced, bare, or inside prose)."""
+    if text is None or not text.strip():
+        raise ParseError("empty answer")
+    candidates = [text.strip()]
+    candidates += [m.group(1).strip() for m in _FENCE.finditer(text)]
+    for cand in candidates:
+        try:
+            return json.loads(cand)
+        except (json.JSONDecodeError, ValueError):
+            pass
+    decoder = json.JSONDecoder()
+    for i, ch in enumerate(text):
+        if ch in "[{":
+            try:
+                value, _ = decoder.raw_decode(text, i)
+                return value
+            except json.JSONDecodeError:
+                continue
+    raise ParseError(f"no JSON in answer: {_snippet(text)!r}")
+
+
+def _salvage_objects(text: str) -> list[dict[str, Any]]:
+    """Complete flat objects from a truncated or malformed list (answers cut at max tokens)."""
+    out = []
+    for m in _FLAT_OBJECT.finditer(text):
+        s = m.group(0)
+        for attempt in (s, s.replace("'", '"')):
+            try:
+                v = json.loads(attempt)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(v, dict):
+                out.append(v)
+            break
+    return out
+
+
+# ------------------------------------------------------------------ coordinates
+
+
+def _number(v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
+        raise ParseError(f"not a number: {v!r}")
+    try:
+        f = float(v)
+    except ValueError:
+        raise ParseError(f"not a number: {v!r}") from None
+    if f != f or f in (float("inf"), float("-inf")):
+        raise ParseError(f"not a finite number: {v!r}")
+    return f
+
+
+def _is_unit(raw_values: list[Any]) -> bool:
+    return bool(raw_values) and all(isinstance(v, float) and 0.0 <= v <= 1.0 for v in raw_values)
+
+
+def _scale(coords: str, width: int, height: int, model_size: tuple[int, int] | None) -> tuple[float, float]:
+    """Multipliers that take the model's x and y to pixels of the caller's frame."""
+    if coords == "rel1000":
+        return width / 1000.0, height / 1000.0
+    if coords == "unit":
+        return float(width), float(height)
+    if coords == "pixels":
+        mw, mh = model_size or (width, height)
+        return width / float(mw), height / float(mh)
+    raise ParseError(f"unknown coordinate convention {coords!r} (use one of {', '.join(COORDS)})")
+
+
+def _check_coords(coords: str) -> None:
+    if coords not in COORDS:
+        raise ValueError(f"unknown coordinate convention {coords!r} (use one of {', '.join(COORDS)})")
+
+
+# ------------------------------------------------------------------ detections
+
+
+def _box_entries(value: Any) -> list[dict[str, Any]]:
+    if isinstance(value, dict):
+        for key in _LIST_KEYS:
+            if isinstance(value.get(key), list):
+                return [e for e in value[key] if isinstance(e, dict)]
+        if any(k in value for k in _BOX_KEYS):
+            return [value]  # a bare object instead of a list
+        raise ParseError(f"JSON object without boxes (keys: {', '.join(list(value)[:6])})")
+    if isinstance(value, list):
+        return [e for e in value if isinstance(e, dict)]
+    raise ParseError(f"expected a list of boxes, got {type(value).__name__}")
+
+
+def _entry_box(entry: dict[str, Any]) -> list[Any] | None:
+    for key in _BOX_KEYS:
+        b = entry.get(key)
+        if isinstance(b, dict):  # {"x1":..,"y1":..,"x2":..,"y2":..}
+            b = [b.get("x1"), b.get("y1"), b.get("x2"), b.get("y2")]
+        if isinstance(b, (list, tuple)) and len(b) == 4:
+            return list(b)
+    return None
+
+
+def _entry_label(entry: dict[str, Any]) -> str:
+    for key in _LABEL_KEYS:
+        v = entry.get(key)
+        if isinstance(v, str) and v.strip():
+            return v.strip()
+    return "object"
+
+
+def _to_detections(raw: list[tuple[str, list[Any], float]], coords: str, width: int, height: int,
+                   model_size: tuple[int, int] | None) -> list[Detection]:
+    if _is_unit([v for _, box, _ in raw for v in box]):
+        coords = "unit"
+    sx, sy = _scale(coords, width, height, model_size)
+    out = []
+    for label, box, score in raw:
+        try:
+            x1, y1, x2, y2 = (_number(v) for v in box)
+        except ParseError:
+            continue  # one bad box does not spoil the others
+        x1, x2 = sorted((x1 * sx, x2 * sx))
+        y1, y2 = sorted((y1 * sy, y2 * sy))
+        x1, x2 = min(max(x1, 0.0), float(width)), min(max(x2, 0.0), float(width))
+        y1, y2 = min(max(y1, 0.0), float(height)), min(max(y2, 0.0), float(height))
+        if x2 - x1 <= 0.0 or y2 - y1 <= 0.0:
+            continue  # entirely outside the image, or degenerate
+        out.append(Detection((x1, y1, x2, y2), label, score))
+    return out
+
+
+def parse_detections(
+    text: str,
+    width: int,
+    height: int,
+    coords: str = "rel1000",
+    model_size: tuple[int, int] | None = None,
+) -> list[Detection]:
+    """Boxes in a model answer -> detections with pixel boxes ``(x1, y1, x2, y2)`` (floats).
+
+    ``width``/``height``: the frame the boxes are wanted in. ``model_size``:
+    ``(w, h)`` of the frame the model saw, for ``coords="pixels"`` (default: the
+    same frame). Boxes are clipped to the image, dropped when empty, and
+    x1 > x2 (or y1 > y2) are swapped. Raises :class:`ParseError` when the
+    answer holds no readable box list (prose, refusal, wrong-shaped JSON).
+    """
+    _check_coords(coords)
+    if width <= 0 or height <= 0:
+        raise ValueError(f"image size must be positive, got {width}x{height}")
+    raw: list[tuple[str, list[Any], float]] = []
+    tokens = list(_BOX_TOKENS.finditer(text or ""))
+    if tokens:
+        for m in tokens:
+            box = [int(float(m.group(k))) for k in ("x1", "y1", "x2", "y2")]
+            raw.append(((m.group("label") or "object").strip(), box, 1.0))
+        # Qwen2-VL box tokens are always 0-1000, whatever the model setting.
+        return _to_detections(raw, "rel1000", width, height, None)
+    try:
+        entries = _box_entries(extract_json(text))
+    except ParseError:
+        entries = [e for e in _salvage_objects(text or "") if _entry_box(e) is not None]
+        if not entries:
+            raise
+    for e in entries:
+        box = _entry_box(e)
+        if box is None:
+            continue
+        score = e.get("score", e.get("confidence", 1.0))
+        try:
+            score = min(max(_number(score), 0.0), 1.0)
+        except ParseError:
+            score = 1.0
+        raw.append((_entry_label(e), box, score))
+    if entries and not raw:
+        raise ParseError("answer lists objects but none has a box")
+    return _to_detections(raw, coords, width, height, model_size)
+
+
+# ------------------------------------------------------------------ points
+
+
+def parse_point(
+    text: str,
+    width: int,
+    height: int,
+    coords: str = "rel1000",
+    model_size: tuple[int, int] | None = None,
+) -> tuple[float, float] | None:
+    """A waypoint answer -> pixel ``(u, v)``, or None when the model says there is none.
+
+    A point outside the image is treated as no waypoint (not clipped: a clipped
+    point would lie on the border, rarely on floor). Raises :class:`ParseError`
+    when unreadable.
+    """
+    _check_coords(coords)
+    value = extract_json(text)
+    if isinstance(value, list):
+        value = value[0] if value and isinstance(value[0], dict) else {"point_2d": value}
+    if not isinstance(value, dict):
+        raise ParseError(f"expected a JSON object with point_2d, got {type(value).__name__}")
+    flag = value.get("waypoint", value.get("found"))
+    if flag is False:
+        return None
+    key = next((k for k in _POINT_KEYS if k in value), None)
+    if key is None:
+        if flag is None and ("none" in value or "reason" in value):
+            return None  # {"reason": "no floor visible"}: the model declined
+        raise ParseError(f"no point_2d in answer: {_snippet(text)!r}")
+    pt = value[key]
+    if pt is None:
+        return None
+    if not isinstance(pt, (list, tuple)) or len(pt) != 2:
+        raise ParseError(f"point_2d must be [x, y], got {pt!r}")
+    x, y = _number(pt[0]), _number(pt[1])
+    if _is_unit(list(pt)):
+        coords = "unit"
+    sx, sy = _scale(coords, width, height, model_size)
+    u, v = x * sx, y * sy
+    if not (0.0 <= u < width and 0.0 <= v < height):
+        return None
+    return (u, v)
+
+
+# ------------------------------------------------------------------ verdicts
+
+
+def _answer_word(v: Any) -> str | None:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, str):
+        m = _YES_NO_START.match(v)
+        if m:
+            return m.group(1).lower()
+        if v.strip().lower() in ("true", "match", "present"):
+            return "yes"
+        if v.strip().lower() in ("false", "mismatch", "absent", "not present"):
+            return "no"
+    return None
+
+
+def parse_verdict(text: str) -> Verdict:
+    """A yes/no answer from JSON (``answer``/``verdict``/``match``...) or plain "Yes."/"No,".
+
+    Raises :class:`ParseError` for prose without a yes or no (e.g. a refusal).
+    """
+    if text is None or not text.strip():
+        raise ParseError("empty answer")
+    try:
+        value = extract_json(text)
+    except ParseError:
+        value = None
+    if isinstance(value, list) and value and isinstance(value[0], dict):
+        value = value[0]
+    if isinstance(value, dict):
+        for key in ("answer", "verdict", "match", "present", "is_target", "result", "same_instance"):
+            if key in value:
+                word = _answer_word(value[key])
+                if word:
+                    conf = value.get("confidence", 1.0)
+                    try:
+                        conf = min(max(_number(conf), 0.0), 1.0)
+                    except ParseError:
+                        conf = 1.0
+                    return Verdict(word, conf, str(value.get("reason", ""))[:500])
+        raise ParseError(f"JSON without a yes/no answer: {_snippet(text)!r}")
+    stripped = text.strip()
+    m = _YES_NO_START.match(stripped) or _YES_NO_KEYED.search(stripped)
+    if m:
+        return Verdict(m.group(1).lower(), 1.0, stripped[:500])
+    raise ParseError(f"no yes/no in answer: {_snippet(text)!r}")
+
+
+# ------------------------------------------------------------------ goals and relations
+
+
+def normalize_relation(word: str) -> str | None:
+    """A model's relation word -> one of ``RELATIONS``, or None if it is none of them."""
+    w = " ".join(str(word).lower().replace("_", " ").split())
+    if w in RELATIONS:
+        return w
+    return _RELATION_WORDS.get(w)
+
+
+def _clean_word(v: Any) -> str:
+    return " ".join(str(v).strip().lower().split()) if v is not None else ""
+
+
+def parse_profile(text: str) -> TargetProfile:
+    """A goal-parsing answer -> :class:`TargetProfile`. Raises :class:`ParseError`."""
+    value = extract_json(text)
+    if isinstance(value, list) and value and isinstance(value[0], dict):
+        value = value[0]
+    if not isinstance(value, dict):
+        raise ParseError(f"expected a JSON object with core, got {type(value).__name__}")
+    core = _clean_word(value.get("core") or value.get("category") or value.get("object"))
+    if not core:
+        raise ParseError("answer names no core object")
+    attrs_in = value.get("attributes") or {}
+    attributes: dict[str, str] = {}
+    if isinstance(attrs_in, dict):
+        for k, v in attrs_in.items():
+            word = _clean_word(v)
+            if word and word not in ("none", "null", "unknown", "n/a", "unspecified"):
+                attributes[_clean_word(k).replace(" ", "_")] = word
+    context = []
+    ctx_in = value.get("context") or value.get("relations") or []
+    if isinstance(ctx_in, list):
+        for c in ctx_in:
+            if isinstance(c, dict):
+                rel = normalize_relation(c.get("relation", ""))
+                obj = _clean_word(c.get("object"))
+                if rel and obj:
+                    context.append(ContextRelation(rel, obj))
+    room = _clean_word(value.get("room")).replace(" ", "_") or None
+    if room in ("none", "null", "unknown"):
+        room = None
+    return TargetProfile(core=core, attributes=attributes, context=context, room=room)
+
+
+def parse_relations(text: str, node_ids: list[str]) -> list[Relation]:
+    """A relations answer (subjects/objects as indices into ``node_ids``) -> relations.
+
+    Entries with unknown indices, self-relations or relations outside
+    ``RELATIONS`` are dropped. Raises :class:`ParseError` when unreadable.
+    """
+    value = extract_json(text)
+    if isinstance(value, dict):
+        value = value.get("relations", value.get("edges"))
+    if not isinstance(value, list):
+        raise ParseError("expected a relations list")
+    out: list[Relation] = []
+    for e in value:
+        if not isinstance(e, dict):
+            continue
+        rel = normalize_relation(e.get("relation", e.get("predicate", "")))
+        try:
+            si, oi = int(_number(e.get("subject"))), int(_number(e.get("object")))
+        except ParseError:
+            continue
+        if rel is None or si == oi or not (0 <= si < len(node_ids)) or not (0 <= oi < len(node_ids)):
+            continue
+        r = Relation(node_ids[si], rel, node_ids[oi])
+        if r not in out:
+            out.append(r)
+    return out
