@@ -222,8 +222,9 @@ def goal_image_prompt() -> Prompt:
 
 
 def relations_prompt(labels: list[str], boxes: list[tuple[float, float, float, float]], coords: str = "rel1000") -> Prompt:
+    fmt = "{:.3f}" if coords == "unit" else "{:.0f}"
     lines = [
-        f"{i}: {label} at [{', '.join(f'{v:.0f}' for v in box)}]"
+        f"{i}: {label} at [{', '.join(fmt.format(v) for v in box)}]"
         for i, (label, box) in enumerate(zip(labels, boxes, strict=True))
     ]
     text = (
