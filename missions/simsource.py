@@ -1,0 +1,57 @@
+"""Builds a real mission on the embedded simulator (``navcore.simrun.SimMission``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from missions.store import MissionRecord, Store
+
+
+class SourceUnavailable(RuntimeError):
+    pass
+
+
+def build_sim_mission(rec: MissionRecord, store: Store, config: Any) -> Any:
+    try:
+        from navcore.simrun import SimMission
+    except ImportError as exc:
+        raise SourceUnavailable(f"the embedded simulator mission (navcore.simrun) is not available: {exc}") from None
+    from missions.runner import decode_goal_image
+    from navcore.types import Goal
+
+    g = rec.goal
+    image = None
+    if g["kind"] == "image":
+        data = store.read_blob(g["image_id"])
+        if data is None:
+            raise SourceUnavailable(f"goal image {g['image_id']} is missing from the data directory")
+        image = decode_goal_image(data)
+    goal = Goal(kind=g["kind"], category=g.get("category"), text=g.get("text"), image=image).validate()
+    scene_seed = rec.scene.get("seed")
+    scene = None
+    if rec.scene.get("scene_id"):
+        from missions.scenes import load_registered_scene
+
+        scene = load_registered_scene(rec.scene["scene_id"], store.data_dir)
+    kwargs: dict[str, Any] = dict(
+        goal=goal, scene_seed=scene_seed, scene=scene, robot=rec.robot, planner=rec.planner,
+        vlm=config.vlm, vlm_preset=config.vlm_preset, max_steps=rec.max_steps, seed=0,
+    )
+    for opt in ("vlm_model", "vlm_url"):
+        if getattr(config, opt, None):
+            kwargs[opt] = getattr(config, opt)
+    try:
+        mission = SimMission(**kwargs)
+    except TypeError:
+        # an older SimMission without the real-VLM options
+        kwargs.pop("vlm_model", None)
+        kwargs.pop("vlm_url", None)
+        mission = SimMission(**kwargs)
+    if getattr(mission, "scene", None) is None and scene is None and scene_seed is not None:
+        try:
+            from navcore.sim.generate import generate_house
+
+            mission.scene = generate_house(int(scene_seed))
+        except Exception:
+            pass
+    return mission
