@@ -1,0 +1,105 @@
+"""Every number of the cerebrum that matters, in one place.
+
+Defaults and where they come from:
+- the paper's Habitat protocol (1 m success distance, 0.25 m / 30 deg actions);
+- habitat-lab and VLFM conventions (5 cm BEV cells, ~5 m usable depth);
+- our ablation on the embedded simulator (cooldown T_long / T_short, see
+  ``docs/cerebrum.md``); numbers marked "engineering choice" were set once
+  by reasoning about the geometry and not tuned.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+ABLATIONS = ("none", "frontier_only", "no_waypoints", "single_stage", "no_cooldown")
+
+
+@dataclass(frozen=True)
+class MapConfig:
+    cell_size: float = 0.05  # m; habitat-lab / VLFM obstacle maps use 5 cm
+    initial_extent: float = 24.0  # m a side around the start; the grid grows when needed
+    grow_margin: float = 4.0  # m added on the side a point falls outside of
+    max_depth: float = 5.0  # m; beyond this depth from a 640x480 sensor is too sparse to trust
+    pixel_stride: int = 4  # use every 4th pixel in u and v: 19 200 of 307 200 points
+    floor_band: float = 0.06  # m; |z| below this is floor (simulator depth is exact; real depth needs more)
+    obstacle_min_z: float = 0.08  # m; thresholds, rugs and the floor's noise stay below
+    obstacle_max_z: float = 1.6  # m; above the tallest preset body (g1 head camera 1.2 m) plus margin
+    free_ray_margin: float = 0.1  # m kept unknown in front of the first obstacle along a column
+    occupied_to_free_hits: int = 6  # free sightings that clear an occupied cell (noise, not furniture)
+
+
+@dataclass(frozen=True)
+class FrontierConfig:
+    min_segment_cells: int = 12  # frontier segments smaller than 0.6 m at 5 cm are noise
+    info_radius: float = 2.0  # m; unknown area within this of a frontier is what a view there reveals
+    eps: float = 0.5  # m; keeps J finite for a frontier at the robot and damps very near ones
+    visited_radius: float = 1.0  # m; M_vis = 0 for frontiers within this of a visited pose
+    reached_radius: float = 0.6  # m; a frontier goal this close counts as reached
+    recompute_every: int = 5  # steps; frontiers are also recomputed when the goal is reached/lost
+    fmm_cell: float = 0.10  # m; FMM runs on a 2x downsampled grid (benchmarks/bench_cerebrum.py)
+    unreachable_after: int = 3  # planning failures before a frontier is blacklisted
+
+
+@dataclass(frozen=True)
+class WaypointConfig:
+    enabled: bool = True
+    reached_radius: float = 0.5  # m
+    max_age_steps: int = 40  # a waypoint older than this is dropped (it was only a hint)
+    min_distance: float = 0.75  # m; closer waypoints are no progress
+    patch: int = 5  # px half-size of the depth patch under the waypoint pixel
+
+
+@dataclass(frozen=True)
+class RuleConfig:
+    two_stage: bool = True  # False = the single_stage ablation (commit on detection)
+    t_long: int = 3  # steps after "target absent"; ablation in docs/cerebrum.md
+    t_short: int = 1  # steps after "instance mismatch"; ablation in docs/cerebrum.md
+    success_distance: float = 1.0  # m; the paper's and Habitat's d
+    stop_distance: float = 0.7  # m to the node's estimated surface; margin under d for pose/depth error
+    reverify_distance: float = 2.5  # m; a first verification from farther is repeated from closer
+    reverify_min_area: float = 0.004  # fraction of the image; smaller boxes are repeated from closer
+    reverify_attempts: int = 4  # rounds near the node without seeing it before trusting the first yes
+    max_candidates: int = 3  # stage-2 crops per round; the largest boxes first
+    merge_radius: float = 0.6  # m; sightings of one label closer than this are one node
+    min_box_area_px: float = 60.0  # px^2; smaller boxes are too small to verify
+    approach_stuck_steps: int = 25  # steps without progress toward a goal before it is blacklisted
+    relations_every: int = 10  # steps between relations calls for text goals with context
+    initial_spin: bool = True  # look around (12 x 30 deg) before moving, as Habitat agents do
+    spin_steps: int = 12
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    inflation_margin: float = 0.04  # m added to the body's inscribed radius when inflating obstacles
+    lookahead: float = 0.5  # m; the follower heads to the lowest-distance cell this far out
+    turn_tolerance_deg: float = 15.0  # half of Habitat's 30 deg turn: turning more would overshoot
+    unknown_traversable: bool = True  # plan through unknown space (optimistic, as SemExp / VLFM do)
+
+
+@dataclass(frozen=True)
+class CerebrumConfig:
+    map: MapConfig = field(default_factory=MapConfig)
+    frontier: FrontierConfig = field(default_factory=FrontierConfig)
+    waypoint: WaypointConfig = field(default_factory=WaypointConfig)
+    rule: RuleConfig = field(default_factory=RuleConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    frontier_utility: bool = True  # False = nearest frontier (the frontier_only baseline)
+    publish_map_every: int = 5  # steps between map.update events (the first step always publishes)
+
+    @classmethod
+    def for_ablation(cls, ablation: str = "none") -> CerebrumConfig:
+        """The full method or one of the baselines of issue 4 (see docs/cerebrum.md)."""
+        if ablation not in ABLATIONS:
+            raise ValueError(f"unknown ablation {ablation!r}: use one of {', '.join(ABLATIONS)}")
+        cfg = cls()
+        if ablation == "frontier_only":
+            # no VLM guidance for exploration: no waypoints and plain nearest-frontier choice
+            return replace(cfg, waypoint=replace(cfg.waypoint, enabled=False), frontier_utility=False)
+        if ablation == "no_waypoints":
+            return replace(cfg, waypoint=replace(cfg.waypoint, enabled=False))
+        if ablation == "single_stage":
+            return replace(cfg, rule=replace(cfg.rule, two_stage=False))
+        if ablation == "no_cooldown":
+            return replace(cfg, rule=replace(cfg.rule, t_long=0, t_short=0))
+        return cfg

@@ -1,0 +1,452 @@
+"""The rule layer: explore / confirm / approach, two-stage verification, cooldown.
+
+States: ``explore`` (no committed goal) -> ``approach`` (a node passed stage
+2) -> ``done`` (stop called, or nothing left to explore). Rounds of VLM calls
+(:mod:`navcore.cerebrum.rounds`) are gated by the paper's adaptive cooldown:
+after a round whose target was absent (no candidate, or stage 1 said no) the
+next round waits ``t_long`` steps; after an instance mismatch (stage 2 said
+no) ``t_short`` steps; after a match none. A committed node seen only from far
+or small is verified again (stage 2) once the robot is within
+``reverify_distance``; a "no" then drops it.
+
+Recovery: a goal, waypoint or frontier the planner cannot reach, or toward
+which the robot makes no progress for ``approach_stuck_steps``, is dropped and
+blacklisted. With no waypoint and no frontier left the episode ends as
+``exploration_exhausted``.
+
+Every decision is emitted as a typed event payload into ``outbox`` (the
+navigator publishes them), with the images it concerns for the console.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel
+
+from navcore.cerebrum.config import CerebrumConfig
+from navcore.cerebrum.rounds import Exclusion, RoundRequest, RoundResult, is_good_view
+from navcore.cerebrum.scene_graph import SceneGraph
+from navcore.cerebrum.semantic import SemanticMap, label_matches
+from navcore.cerebrum.spatial import SpatialLayer, Waypoint
+from navcore.events import (
+    CooldownData,
+    DetectionItem,
+    DetectionsData,
+    FrontierItem,
+    FrontiersData,
+    MissionStatusData,
+    TargetData,
+    VerificationData,
+    VLMCallData,
+    WaypointData,
+)
+from navcore.types import Observation, Pose2D, Relation, SemanticNode, TargetProfile, VLMCall
+
+Mode = Literal["explore", "approach", "done"]
+TargetSource = Literal["goal", "waypoint", "frontier", "none"]
+
+
+@dataclass
+class Emission:
+    """An event payload plus the images its ``*_ref`` fields should point to."""
+
+    payload: BaseModel
+    images: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class Target:
+    x: float
+    y: float
+    source: TargetSource
+    reason: str
+    node_id: str | None = None
+    radius: float = 0.5  # m; the planner's goal region around (x, y)
+    spin: bool = False  # look around in place instead of moving
+
+
+@dataclass
+class NodeRecord:
+    """Rule-layer bookkeeping of a node beyond its public state."""
+
+    stage2_no: int = 0
+    poor_no: bool = False
+    needs_reverify: bool = False
+    reverify_tries: int = 0
+    commit_view_distance: float = 0.0
+
+
+def call_event(c: VLMCall) -> VLMCallData:
+    return VLMCallData(
+        backend=c.backend, model=c.model, prompt_id=c.prompt_id, prompt_version=c.prompt_version,
+        latency_s=c.latency_s, simulated_latency=c.simulated_latency, tokens_in=c.tokens_in,
+        tokens_out=c.tokens_out, raw_text=c.raw_text[:2000], error=c.error,
+    )
+
+
+class RuleLayer:
+    def __init__(
+        self,
+        config: CerebrumConfig,
+        profile: TargetProfile,
+        spatial: SpatialLayer,
+        semantic: SemanticMap,
+        graph: SceneGraph,
+        goal_image: np.ndarray | None = None,
+    ) -> None:
+        self.cfg = config
+        self.rc = config.rule
+        self.profile = profile
+        self.spatial = spatial
+        self.semantic = semantic
+        self.graph = graph
+        self.goal_image = goal_image
+        self.mode: Mode = "explore"
+        self.end_reason = ""
+        self.cooldown_until = 0
+        self.committed: SemanticNode | None = None
+        self.records: dict[str, NodeRecord] = {}
+        self.waypoint: Waypoint | None = None
+        self.frontier_target: tuple[float, float] | None = None
+        self.outbox: list[Emission] = []
+        self.target: Target | None = None
+        self._last_frontier_step = -10**9
+        self._no_target_count = 0
+        self._progress_best = math.inf
+        self._progress_step = 0
+        self._last_relations_step = -10**9
+        self._unreachable_count = 0
+        self.vlm_failures = 0
+        self.vlm_calls = 0
+        self.vlm_latency_s = 0.0
+        self.ever_candidate = False
+
+    # ------------------------------------------------------------ rounds
+    def spinning(self, step: int) -> bool:
+        return self.rc.initial_spin and step < self.rc.spin_steps and self.mode == "explore"
+
+    def wants_round(self, step: int) -> bool:
+        if self.mode == "done" or step < self.cooldown_until:
+            return False
+        if self.mode == "approach":
+            rec = self.records.get(self.committed.node_id) if self.committed else None
+            return bool(rec and rec.needs_reverify and self._dist_to_committed() <= self.rc.reverify_distance)
+        return True
+
+    def make_request(self, obs: Observation, step: int) -> RoundRequest:
+        reverify = self.committed if self.mode == "approach" else None
+        exclusions = []
+        for node in self.semantic.nodes.values():
+            if not label_matches(node.label, self.profile.core):
+                continue
+            rec = self.records.get(node.node_id, NodeRecord())
+            radius = self.rc.merge_radius + 0.5 * node.extent[0]
+            if node.state in ("rejected", "blacklisted"):
+                exclusions.append(Exclusion(node.position[0], node.position[1], radius))
+            elif rec.poor_no:
+                exclusions.append(Exclusion(node.position[0], node.position[1], radius, only_poor_views=True))
+        want_rel = bool(self.profile.context) and step - self._last_relations_step >= self.rc.relations_every
+        return RoundRequest(
+            obs=obs, step=step, profile=self.profile, goal_image=self.goal_image,
+            two_stage=self.rc.two_stage,
+            want_waypoint=(self.cfg.waypoint.enabled and self.waypoint is None and not self.spinning(step)
+                           and reverify is None),
+            want_relations=want_rel and reverify is None, exclusions=exclusions, reverify=reverify,
+            max_candidates=self.rc.max_candidates, min_box_area_px=self.rc.min_box_area_px,
+            good_view_distance=self.rc.reverify_distance, good_view_area=self.rc.reverify_min_area,
+            merge_radius=self.rc.merge_radius,
+        )
+
+    def _emit(self, payload: BaseModel, **images: np.ndarray) -> None:
+        self.outbox.append(Emission(payload, images))
+
+    def apply(self, res: RoundResult, step: int) -> None:
+        """Fold a round's answers into nodes, verdicts, cooldown and the goal."""
+        req = res.request
+        obs = req.obs
+        for c in res.calls:
+            self.vlm_calls += 1
+            self.vlm_latency_s += c.latency_s
+            self._emit(call_event(c))
+            if c.error:
+                self.vlm_failures += 1
+                if self.vlm_failures == 1:
+                    self._emit(MissionStatusData(status="running", message=f"VLM call failed ({c.error}); continuing on geometric exploration"))
+        if req.want_relations:
+            self._last_relations_step = step
+        # lift and merge every detection with the pose of its own frame
+        det_nodes: dict[int, SemanticNode] = {}
+        for i, lf in enumerate(res.lifted):
+            if lf is not None:
+                det_nodes[i] = self.semantic.add(lf, obs)
+        intr = obs.camera.intrinsics
+        if res.detections or not res.calls or not res.calls[0].error:
+            self._emit(DetectionsData(
+                width=intr.width, height=intr.height,
+                detections=[DetectionItem(box=tuple(float(b) for b in d.box), label=d.label, score=float(d.score),
+                                          node_id=det_nodes[i].node_id if i in det_nodes else None)
+                            for i, d in enumerate(res.detections)],
+            ), frame_ref=obs.rgb)
+        if res.candidates:
+            self.ever_candidate = True
+        if res.relations:
+            mapped = [Relation(det_nodes[int(r.subject[1:])].node_id, r.relation, det_nodes[int(r.object[1:])].node_id)
+                      for r in res.relations
+                      if r.subject.startswith("d") and r.object.startswith("d") and r.subject[1:].isdigit()
+                      and r.object[1:].isdigit() and int(r.subject[1:]) in det_nodes and int(r.object[1:]) in det_nodes]
+            self.graph.add_relations(mapped)
+        self._apply_verdicts(res, det_nodes, step)
+        if res.waypoint_asked:
+            self._apply_waypoint(res, step)
+
+    def _apply_verdicts(self, res: RoundResult, det_nodes: dict[int, SemanticNode], step: int) -> None:
+        obs = res.request.obs
+        for ans in res.answers:
+            node = det_nodes.get(ans.det_index) if ans.det_index is not None else None
+            c = ans.call
+            self._emit(VerificationData(
+                stage=ans.stage, node_id=node.node_id if node else None,
+                label=node.label if node else self.profile.core, verdict=ans.verdict.answer,
+                reason=ans.verdict.reason, answer_text=c.raw_text[:2000], latency_s=c.latency_s,
+            ), frame_ref=obs.rgb, **({"crop_ref": ans.crop} if ans.crop is not None else {}))
+            if ans.stage == 1:
+                for i in res.candidates:
+                    if i in det_nodes:
+                        det_nodes[i].views[-1].stage1 = ans.verdict.answer
+                        if ans.verdict.is_yes and det_nodes[i].state == "candidate":
+                            det_nodes[i].state = "scene_verified"
+            elif node is not None:
+                node.views[-1].stage2 = ans.verdict.answer
+                rec = self.records.setdefault(node.node_id, NodeRecord())
+                lf = res.lifted[ans.det_index]  # type: ignore[index]
+                good = lf is not None and is_good_view(lf, res.request)
+                if ans.verdict.is_no:
+                    rec.stage2_no += 1
+                    if good or rec.poor_no or res.request.reverify is not None:
+                        node.state = "rejected"
+                    else:
+                        rec.poor_no = True
+
+        outcome = res.outcome
+        committed_node = det_nodes.get(res.committed) if res.committed is not None else None
+        if res.request.reverify is not None:
+            node = res.request.reverify
+            rec = self.records.setdefault(node.node_id, NodeRecord())
+            if outcome == "reverify_unseen":
+                rec.reverify_tries += 1
+                if rec.reverify_tries >= self.rc.reverify_attempts:
+                    rec.needs_reverify = False
+                    self._set_target_reason(f"{node.node_id} not seen again from closer; keeping the first verification")
+                self._set_cooldown("none", 0, step, "re-verification pending")
+            elif outcome == "match":
+                rec.needs_reverify = False
+                self._set_cooldown("none", 0, step, f"{node.node_id} confirmed again from closer")
+            elif outcome == "mismatch":
+                node.state = "rejected"
+                self._drop_goal(step, f"{node.node_id} failed re-verification from closer")
+                self._set_cooldown("short", self.rc.t_short, step, "instance mismatch on re-verification")
+            else:
+                self._set_cooldown("long", self.rc.t_long, step, "VLM failed during re-verification")
+            return
+
+        if committed_node is not None and outcome in ("match", "single_stage"):
+            # text goals with context: the scene graph can veto a stage-2 yes
+            ctx, why = self.graph.context_check(committed_node, self.profile)
+            if outcome == "match" and ctx == "contradicted":
+                committed_node.state = "rejected"
+                self._emit(VerificationData(stage=2, node_id=committed_node.node_id, label=committed_node.label,
+                                            verdict="no", reason=f"scene graph contradicts the goal's context: {why}"))
+                self._set_cooldown("short", self.rc.t_short, step, "context mismatch in the scene graph")
+                return
+            self._commit(committed_node, res, step, why if ctx == "supported" else "")
+            self._set_cooldown("none", 0, step, "target matched")
+        elif outcome == "mismatch":
+            self._set_cooldown("short", self.rc.t_short, step, "instance mismatch: a candidate failed stage 2")
+        elif outcome == "failed":
+            self._set_cooldown("long", self.rc.t_long, step, "VLM call failed or unreadable")
+        else:
+            why = "stage 1: target not in view" if res.answers else "no candidate detected"
+            self._set_cooldown("long", self.rc.t_long, step, f"target absent ({why})")
+
+    def _set_cooldown(self, kind: Literal["long", "short", "none"], steps: int, step: int, reason: str) -> None:
+        self.cooldown_until = step + 1 + steps
+        self._emit(CooldownData(kind=kind, steps=steps, until_step=self.cooldown_until, reason=reason))
+
+    def _commit(self, node: SemanticNode, res: RoundResult, step: int, context_note: str) -> None:
+        lf = res.lifted[res.committed]  # type: ignore[index]
+        node.state = "verified"
+        rec = self.records.setdefault(node.node_id, NodeRecord())
+        single = res.outcome == "single_stage"
+        rec.needs_reverify = (not single) and lf is not None and not is_good_view(lf, res.request)
+        rec.commit_view_distance = lf.distance if lf else 0.0
+        self.committed = node
+        self.mode = "approach"
+        self.waypoint = None
+        how = "detected (single-stage: no verification)" if single else "stage 2 said yes"
+        note = f"; {context_note}" if context_note else ""
+        later = "; will re-verify from closer" if rec.needs_reverify else ""
+        self._progress_best, self._progress_step = math.inf, step
+        self._unreachable_count = 0
+        self._set_target(Target(node.position[0], node.position[1], "goal",
+                                f"{node.label} {node.node_id} {how} at {rec.commit_view_distance:.1f} m{note}{later}",
+                                node.node_id, radius=self.rc.stop_distance))
+
+    def _drop_goal(self, step: int, reason: str, blacklist: bool = False) -> None:
+        if self.committed is not None and blacklist:
+            self.committed.state = "blacklisted"
+        self.committed = None
+        self.mode = "explore"
+        self.frontier_target = None
+        self._last_frontier_step = -10**9
+        self._set_target(Target(0.0, 0.0, "none", reason))
+
+    # ------------------------------------------------------------ waypoints
+    def _apply_waypoint(self, res: RoundResult, step: int) -> None:
+        obs = res.request.obs
+        uv = res.waypoint_uv
+        if uv is None:
+            self._emit(WaypointData(accepted=False, reason="the VLM proposed no waypoint"), frame_ref=obs.rgb)
+            return
+        check = self.spatial.check_waypoint(uv, obs)
+        if check.accepted and check.x is not None and check.y is not None:
+            ix, iy = self.spatial.bev.world_to_cell(check.x, check.y)
+            if self.spatial.bev.in_bounds(ix, iy) and self.spatial.bev.visited[iy, ix]:
+                check.accepted, check.reason = False, "the point lies where the robot has already been"
+        self._emit(WaypointData(x=check.x, y=check.y, u=float(uv[0]), v=float(uv[1]), accepted=check.accepted,
+                                reason=check.reason), frame_ref=obs.rgb)
+        if check.accepted and self.mode == "explore":
+            self.waypoint = Waypoint(check.x, check.y, float(uv[0]), float(uv[1]), step)  # type: ignore[arg-type]
+            self._progress_best, self._progress_step = math.inf, step
+
+    # ------------------------------------------------------------ targets
+    def _dist_to_committed(self) -> float:
+        if self.committed is None or self.spatial.pose is None:
+            return math.inf
+        p = self.spatial.pose
+        return math.hypot(self.committed.position[0] - p.x, self.committed.position[1] - p.y)
+
+    def _set_target(self, t: Target) -> None:
+        prev = self.target
+        self.target = t
+        if prev is None or prev.source != t.source or prev.node_id != t.node_id or math.hypot(prev.x - t.x, prev.y - t.y) > 0.3:
+            self._emit(TargetData(x=None if t.source == "none" else t.x, y=None if t.source == "none" else t.y,
+                                  source=t.source, reason=t.reason, node_id=t.node_id))
+
+    def _set_target_reason(self, reason: str) -> None:
+        if self.target is not None:
+            t = self.target
+            self._emit(TargetData(x=t.x, y=t.y, source=t.source, reason=reason, node_id=t.node_id))
+
+    def should_stop(self, pose: Pose2D, planner_at_goal: bool = False) -> bool:
+        """In approach: close enough to the committed node (and confirmed if it had to be)."""
+        if self.mode != "approach" or self.committed is None:
+            return False
+        rec = self.records.get(self.committed.node_id, NodeRecord())
+        if rec.needs_reverify:
+            return False
+        d = math.hypot(self.committed.position[0] - pose.x, self.committed.position[1] - pose.y)
+        return d <= self.rc.stop_distance or (planner_at_goal and d <= 0.95 * self.rc.success_distance)
+
+    def choose_target(self, step: int) -> Target:
+        """The hybrid rule: committed goal > fresh waypoint > best frontier > exhausted."""
+        pose = self.spatial.pose
+        assert pose is not None
+        if self.mode == "approach" and self.committed is not None:
+            n = self.committed
+            # the node's position sharpens as views accumulate: keep the target on it
+            t = Target(n.position[0], n.position[1], "goal", self.target.reason if self.target else "", n.node_id,
+                       radius=self.rc.stop_distance)
+            self.target = t
+            return t
+        if self.spinning(step):
+            t = Target(pose.x, pose.y, "none", "looking around before moving", spin=True)
+            self._set_target(t)
+            return t
+        if self.waypoint is not None:
+            w = self.waypoint
+            if math.hypot(w.x - pose.x, w.y - pose.y) <= self.cfg.waypoint.reached_radius:
+                self._emit(WaypointData(x=w.x, y=w.y, accepted=True, reason="waypoint reached"))
+                self.waypoint = None
+            elif step - w.created_step > self.cfg.waypoint.max_age_steps:
+                self._emit(WaypointData(x=w.x, y=w.y, accepted=False, reason="waypoint expired"))
+                self.waypoint = None
+            else:
+                t = Target(w.x, w.y, "waypoint", "VLM waypoint toward the goal", radius=self.cfg.waypoint.reached_radius)
+                self._set_target(t)
+                return t
+        return self._frontier_target(step, pose)
+
+    def _frontier_target(self, step: int, pose: Pose2D) -> Target:
+        fc = self.cfg.frontier
+        reached = self.frontier_target is not None and math.hypot(
+            self.frontier_target[0] - pose.x, self.frontier_target[1] - pose.y) <= fc.reached_radius
+        if reached or self.frontier_target is None or step - self._last_frontier_step >= fc.recompute_every:
+            frontiers = self.spatial.compute_frontiers()
+            self._last_frontier_step = step
+            chosen = None
+            if frontiers:
+                chosen = 0
+                if self.frontier_target is not None and not reached:
+                    # hysteresis: keep the current frontier unless a clearly better one appeared
+                    for k, f in enumerate(frontiers):
+                        if math.hypot(f.x - self.frontier_target[0], f.y - self.frontier_target[1]) < 0.5:
+                            if f.utility >= 0.8 * frontiers[0].utility:
+                                chosen = k
+                            break
+                f = frontiers[chosen]
+                if self.frontier_target is None or math.hypot(f.x - self.frontier_target[0], f.y - self.frontier_target[1]) > 0.01:
+                    self._progress_best, self._progress_step = math.inf, step
+                self.frontier_target = (f.x, f.y)
+            else:
+                self.frontier_target = None
+            self._emit(FrontiersData(
+                frontiers=[FrontierItem(x=f.x, y=f.y, utility=f.utility, size=f.size, distance=f.distance)
+                           for f in frontiers[:50]], chosen=chosen))
+        if self.frontier_target is None:
+            self._no_target_count += 1
+            if self._no_target_count >= 2:
+                self.mode = "done"
+                self.end_reason = "exploration_exhausted"
+                self._set_target(Target(pose.x, pose.y, "none", "no frontier and no waypoint left: exploration exhausted"))
+            else:
+                self._last_frontier_step = -10**9  # look again next step before giving up
+                self._set_target(Target(pose.x, pose.y, "none", "no frontier right now; looking around", spin=True))
+            return self.target  # type: ignore[return-value]
+        self._no_target_count = 0
+        fx, fy = self.frontier_target
+        t = Target(fx, fy, "frontier", "best frontier by J = I / (D + eps) * M_vis" if self.cfg.frontier_utility
+                   else "nearest frontier", radius=fc.reached_radius)
+        self._set_target(t)
+        return t
+
+    # ------------------------------------------------------------ progress and recovery
+    def report_progress(self, step: int, pose: Pose2D, planner_status: str) -> None:
+        """Drop a target the planner cannot reach or the robot does not get closer to."""
+        t = self.target
+        if t is None or t.source == "none" or t.spin or self.mode == "done":
+            return
+        d = math.hypot(t.x - pose.x, t.y - pose.y)
+        if d < self._progress_best - 0.1:
+            self._progress_best, self._progress_step = d, step
+        self._unreachable_count = self._unreachable_count + 1 if planner_status == "unreachable" else 0
+        stuck = step - self._progress_step >= self.rc.approach_stuck_steps
+        if not (stuck or self._unreachable_count >= self.cfg.frontier.unreachable_after):
+            return
+        why = "unreachable in the map" if not stuck else f"no progress for {self.rc.approach_stuck_steps} steps"
+        self._progress_best, self._progress_step = math.inf, step
+        self._unreachable_count = 0
+        if t.source == "goal" and self.committed is not None:
+            nid = self.committed.node_id
+            self._drop_goal(step, f"goal {nid} dropped and blacklisted: {why}", blacklist=True)
+        elif t.source == "waypoint":
+            self.waypoint = None
+            self._emit(WaypointData(x=t.x, y=t.y, accepted=False, reason=f"waypoint dropped: {why}"))
+        elif t.source == "frontier":
+            self.spatial.blacklist_frontier(t.x, t.y)
+            self.frontier_target = None
+            self._last_frontier_step = -10**9
+            self._set_target(Target(t.x, t.y, "none", f"frontier dropped and blacklisted: {why}"))

@@ -1,0 +1,194 @@
+"""Local planners behind one interface: the FMM follower, and the cerebellum's DRL / DWA.
+
+``plan(observation, target_xy, bev_map) -> Command``. ``bev_map`` is the
+cerebrum's :class:`navcore.cerebrum.bev.BEVMap`; a planner that needs no map
+ignores it. After each call ``last_status`` says ``ok``, ``at_goal`` or
+``unreachable`` so that the rule layer can drop goals it cannot reach.
+
+The FMM follower is the paper's simulation protocol: Habitat's discrete
+actions (``move_forward`` 0.25 m, ``turn_left`` / ``turn_right`` 30 deg). It
+computes a Fast Marching distance field from the goal region over the BEV map
+inflated by the body (unknown space counts as traversable, as in SemExp and
+VLFM), picks the lowest-distance cell ``lookahead`` metres around the robot
+and turns toward it or steps forward.
+
+The DRL and DWA planners (``navcore.cerebellum.planner``) steer with velocity
+commands toward a sub-goal ``subgoal_distance`` metres along the same FMM
+path, re-chosen every step.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from navcore.cerebrum.bev import BEVMap
+from navcore.cerebrum.config import PlannerConfig
+from navcore.cerebrum.frontiers import disk_mask, distance_field, traversable_grid
+from navcore.embodiment import Embodiment
+from navcore.types import Command, DiscreteAction, Observation, wrap_angle
+
+
+class PlannerError(RuntimeError):
+    """A planner that cannot be built (unknown name, cerebellum not installed...)."""
+
+
+@runtime_checkable
+class LocalPlanner(Protocol):
+    def plan(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap | None) -> Command: ...
+
+
+class FMMFollower:
+    """Geodesic follower with discrete actions over the BEV map."""
+
+    discrete = True
+
+    def __init__(self, embodiment: Embodiment, config: PlannerConfig | None = None, fmm_cell: float = 0.10,
+                 goal_radius: float = 0.5) -> None:
+        self.body = embodiment
+        self.cfg = config or PlannerConfig()
+        self.fmm_cell = fmm_cell
+        self.goal_radius = goal_radius  # m; set per target by the navigator
+        self.inflation = embodiment.inscribed_radius + self.cfg.inflation_margin
+        self.last_status = "ok"
+        self.last_distance = math.inf  # geodesic m from the robot to the goal region
+        self._cache_key: tuple | None = None
+        self._cache: tuple | None = None
+
+    def field(self, target_xy: tuple[float, float], bev: BEVMap, robot_xy: tuple[float, float]):
+        """(grid, distance field from the goal region); cached per map version and target."""
+        key = (bev.version, round(target_xy[0], 2), round(target_xy[1], 2), self.goal_radius)
+        if key == self._cache_key and self._cache is not None:
+            return self._cache
+        grid = traversable_grid(bev, self.fmm_cell, self.inflation, self.cfg.unknown_traversable,
+                                keep_clear=robot_xy, include=[target_xy])
+        tx, ty = grid.to_cell(*target_xy)
+        field = np.full(grid.free.shape, np.inf)
+        for extra in (0.0, 0.3, 0.6):  # a goal deep inside an obstacle: widen the region
+            src = disk_mask(grid.free.shape, tx, ty, (self.goal_radius + extra) / grid.res) & grid.free
+            if src.any():
+                field = distance_field(grid, src)
+                cx, cy = grid.to_cell(*robot_xy)
+                if grid.inside(cx, cy) and math.isfinite(field[cy, cx]):
+                    break
+        self._cache_key, self._cache = key, (grid, field)
+        return grid, field
+
+    def plan(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap | None) -> Command:
+        if bev_map is None:
+            raise PlannerError("the FMM follower needs the BEV map")
+        pose = observation.pose
+        grid, field = self.field(target_xy, bev_map, (pose.x, pose.y))
+        cx, cy = grid.to_cell(pose.x, pose.y)
+        d_here = float(field[cy, cx]) if grid.inside(cx, cy) else math.inf
+        self.last_distance = d_here
+        if not math.isfinite(d_here):
+            self.last_status = "unreachable"
+            return DiscreteAction.TURN_LEFT  # look around: the map may open up
+        if d_here <= 0.0:
+            self.last_status = "at_goal"
+            return self._face(pose, target_xy)
+        self.last_status = "ok"
+        r = max(1, int(round(self.cfg.lookahead / grid.res)))
+        y0, y1 = max(0, cy - r), min(field.shape[0], cy + r + 1)
+        x0, x1 = max(0, cx - r), min(field.shape[1], cx + r + 1)
+        win = field[y0:y1, x0:x1]
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        ring = ((xx - cx) ** 2 + (yy - cy) ** 2) <= r * r
+        vals = np.where(ring, win, np.inf)
+        k = int(np.argmin(vals))
+        if not math.isfinite(float(vals.flat[k])) or float(vals.flat[k]) >= d_here:
+            self.last_status = "unreachable"
+            return DiscreteAction.TURN_LEFT
+        wx, wy = grid.to_world(xx.flat[k], yy.flat[k])
+        return self._steer(pose, (float(wx), float(wy)))
+
+    def _steer(self, pose, xy: tuple[float, float]) -> Command:
+        err = wrap_angle(math.atan2(xy[1] - pose.y, xy[0] - pose.x) - pose.yaw)
+        tol = math.radians(self.cfg.turn_tolerance_deg)
+        if err > tol:
+            return DiscreteAction.TURN_LEFT
+        if err < -tol:
+            return DiscreteAction.TURN_RIGHT
+        return DiscreteAction.MOVE_FORWARD
+
+    def _face(self, pose, xy: tuple[float, float]) -> Command:
+        err = wrap_angle(math.atan2(xy[1] - pose.y, xy[0] - pose.x) - pose.yaw)
+        tol = math.radians(self.cfg.turn_tolerance_deg)
+        if abs(err) <= tol or math.hypot(xy[0] - pose.x, xy[1] - pose.y) < 0.05:
+            return DiscreteAction.TURN_LEFT  # at the goal and facing it: keep looking around
+        return DiscreteAction.TURN_LEFT if err > 0 else DiscreteAction.TURN_RIGHT
+
+    def subgoal(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap,
+                distance: float) -> tuple[float, float]:
+        """The point ``distance`` m down the FMM gradient from the robot toward the target."""
+        pose = observation.pose
+        grid, field = self.field(target_xy, bev_map, (pose.x, pose.y))
+        cx, cy = grid.to_cell(pose.x, pose.y)
+        if not grid.inside(cx, cy) or not math.isfinite(field[cy, cx]):
+            self.last_status = "unreachable"
+            return target_xy
+        self.last_distance = float(field[cy, cx])
+        self.last_status = "at_goal" if field[cy, cx] <= 0 else "ok"
+        steps = int(distance / grid.res)
+        for _ in range(steps):
+            y0, y1 = max(0, cy - 1), min(field.shape[0], cy + 2)
+            x0, x1 = max(0, cx - 1), min(field.shape[1], cx + 2)
+            win = field[y0:y1, x0:x1]
+            k = int(np.argmin(win))
+            ny, nx = y0 + k // win.shape[1], x0 + k % win.shape[1]
+            if field[ny, nx] >= field[cy, cx]:
+                break
+            cx, cy = nx, ny
+        if field[cy, cx] <= 0:
+            return target_xy
+        wx, wy = grid.to_world(cx, cy)
+        return float(wx), float(wy)
+
+
+class SubgoalPlanner:
+    """A velocity planner (DRL or DWA) fed sub-goals along the FMM path on the BEV map."""
+
+    discrete = False
+
+    def __init__(self, inner, embodiment: Embodiment, config: PlannerConfig | None = None,
+                 subgoal_distance: float = 1.5) -> None:
+        self.inner = inner
+        self.fmm = FMMFollower(embodiment, config)
+        self.subgoal_distance = subgoal_distance  # m; a few body lengths, as the cerebellum was trained
+        self.last_status = "ok"
+
+    @property
+    def goal_radius(self) -> float:
+        return self.fmm.goal_radius
+
+    @goal_radius.setter
+    def goal_radius(self, r: float) -> None:
+        self.fmm.goal_radius = r
+
+    def plan(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap | None) -> Command:
+        sub = target_xy if bev_map is None else self.fmm.subgoal(observation, target_xy, bev_map, self.subgoal_distance)
+        self.last_status = self.fmm.last_status if bev_map is not None else "ok"
+        return self.inner.plan(observation, sub, bev_map)
+
+
+PLANNERS = ("fmm", "drl", "dwa")
+
+
+def make_planner(name: str, embodiment: Embodiment, config: PlannerConfig | None = None) -> LocalPlanner:
+    """``fmm`` (discrete, the paper's protocol), ``drl`` (the cerebellum) or ``dwa``."""
+    key = name.strip().lower()
+    if key == "fmm":
+        return FMMFollower(embodiment, config)
+    if key in ("drl", "dwa"):
+        try:
+            from navcore.cerebellum import planner as cb  # lazy: torch loads only when asked for
+        except ImportError as exc:
+            raise PlannerError(f"planner {key!r} needs navcore.cerebellum.planner, which is not available ({exc})") from None
+        cls = getattr(cb, "DRLPlanner" if key == "drl" else "DWAPlanner", None)
+        if cls is None:
+            raise PlannerError(f"navcore.cerebellum.planner has no {'DRLPlanner' if key == 'drl' else 'DWAPlanner'}")
+        return SubgoalPlanner(cls(embodiment), embodiment, config)
+    raise PlannerError(f"unknown planner {name!r}: use one of {', '.join(PLANNERS)}")
