@@ -52,6 +52,10 @@ class TraversableGrid:
     def to_cell(self, x: float, y: float) -> tuple[int, int]:
         return int(math.floor((x - self.origin_x) / self.res)), int(math.floor((y - self.origin_y) / self.res))
 
+    def to_cells(self, xs, ys) -> tuple[np.ndarray, np.ndarray]:
+        return (np.floor((np.asarray(xs) - self.origin_x) / self.res).astype(np.int64),
+                np.floor((np.asarray(ys) - self.origin_y) / self.res).astype(np.int64))
+
     def to_world(self, ix, iy):
         return self.origin_x + (np.asarray(ix) + 0.5) * self.res, self.origin_y + (np.asarray(iy) + 0.5) * self.res
 
@@ -162,8 +166,11 @@ def extract_frontiers(
     if n <= 1:
         return []
     # unknown area around each cell: a box filter stands in for the view's footprint
-    k = 2 * int(cfg.info_radius / bev.res) + 1
-    info = cv2.boxFilter(unknown.astype(np.float32), -1, (k, k), normalize=False, borderType=cv2.BORDER_CONSTANT)
+    # (outside the known box everything is unknown: pad with ones, not zeros)
+    half = int(cfg.info_radius / bev.res)
+    padded = np.pad(unknown.astype(np.float32), half, constant_values=1.0)
+    info = cv2.boxFilter(padded, -1, (2 * half + 1, 2 * half + 1), normalize=False,
+                         borderType=cv2.BORDER_CONSTANT)[half:-half or None, half:-half or None]
     ys, xs = np.nonzero(labels)
     lab = labels[ys, xs]
     order = np.argsort(lab, kind="stable")
@@ -184,7 +191,7 @@ def extract_frontiers(
         if any(math.hypot(wx - bx, wy - by) < cfg.reached_radius * 2 for bx, by in bl):
             continue
         # geodesic distance: best over the segment's cells, read on the coarse grid
-        gx, gy = grid.to_cell(*bev.cell_to_world(xs[a:b] + ix0, ys[a:b] + iy0))
+        gx, gy = grid.to_cells(*bev.cell_to_world(xs[a:b] + ix0, ys[a:b] + iy0))
         ok = (gx >= 0) & (gx < robot_field.shape[1]) & (gy >= 0) & (gy < robot_field.shape[0])
         if not ok.any():
             continue
