@@ -67,13 +67,15 @@ def _decode(data: bytes) -> np.ndarray:
 
 
 def map_rgb(raster: np.ndarray) -> np.ndarray:
-    """A BEV raster (class values 0/1/2, or already grey levels) -> RGB, rows flipped so +y is up."""
+    """A BEV raster (class values 0/1/2, or already grey levels) -> RGB.
+
+    The PNG's row 0 is the map's top (largest y), as the navigator writes it
+    and as viser draws an image (top towards +y), so no flip is needed."""
     if raster.ndim == 2:
         rgb = MAP_LUT[np.clip(raster, 0, 2)] if raster.max(initial=0) <= 2 else np.repeat(raster[..., None], 3, axis=2)
     else:
         rgb = raster[..., :3]
-    # PNG row r holds cells at y = origin_y + r * res; viser's image top is +y.
-    return np.ascontiguousarray(rgb[::-1])
+    return np.ascontiguousarray(rgb)
 
 
 def utility_colors(utils: np.ndarray) -> np.ndarray:

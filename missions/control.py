@@ -47,3 +47,33 @@ class Control:
     def wait_if_paused(self, timeout: float | None = None) -> bool:
         """Block while paused; True when the mission may go on."""
         return self._running.wait(timeout)
+
+    # the navigator's MissionControl spells these so; both work everywhere
+    canceled = cancel_requested
+    stopped = stop_requested
+
+    def wait_while_paused(self, poll_s: float = 0.1) -> None:
+        while not self._running.wait(poll_s):
+            pass
+
+
+def make_control() -> Control:
+    """The navigator's MissionControl when installed (it checks its own type), else ours."""
+    try:
+        from navcore.navigator import MissionControl
+    except ImportError:
+        return Control()
+    return MissionControl()  # type: ignore[return-value]
+
+
+def is_canceled(control: object) -> bool:
+    return bool(getattr(control, "canceled", False) or getattr(control, "cancel_requested", False))
+
+
+def is_stopped(control: object) -> bool:
+    return bool(getattr(control, "stopped", False) or getattr(control, "stop_requested", False))
+
+
+def wait_while_paused(control: object) -> None:
+    fn = getattr(control, "wait_while_paused", None) or control.wait_if_paused
+    fn()

@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from missions.control import Control
+from missions.control import Control, is_canceled, is_stopped, make_control
 from missions.scripted import ScriptedConfig, ScriptedMission
 from missions.store import MissionRecord, Store
 from navcore.events import Event, EventBus, MissionResultData, MissionStatusData
@@ -240,10 +240,9 @@ class MissionRunner:
         if not self.store.set_status(mid, "running", only_from=["queued"], started_at=time.time(), message=""):
             return
         bus = EventBus(start_seq=rec.last_seq)
-        control = Control()
+        control: Any = Control() if rec.source == "scripted" else make_control()
         try:
             mission = self._build(rec)
-            control = getattr(mission, "make_control", lambda: control)()
         except Exception as exc:  # a bad spec found late (unknown scene, model missing): fail, say why
             bus.subscribe(self._store_writer(mid))
             msg = f"could not start the mission: {exc}"
@@ -280,9 +279,9 @@ class MissionRunner:
             self.last_error = traceback.format_exc()
             print(f"mission {mid} raised:\n{self.last_error}", file=sys.stderr)
         with self._lock:
-            if getattr(control, "stop_requested", False) or getattr(control, "stopped", False):
+            if is_stopped(control):
                 status, message = "canceled", "emergency stop by the operator"
-            elif getattr(control, "cancel_requested", False) or getattr(control, "cancelled", False):
+            elif is_canceled(control):
                 status, message = "canceled", "canceled by the operator"
             elif error is not None:
                 status, message = "failed", f"the mission stopped on an error: {error}"

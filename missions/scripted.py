@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image
 
-from missions.control import Control
+from missions.control import Control, is_canceled, is_stopped, wait_while_paused
 from navcore.events import (
     CooldownData,
     DetectionItem,
@@ -139,8 +139,8 @@ class ScriptedMission:
         grid[54, :upto] = 0
         grid[5:25, 40:41][:, : max(0, upto - 40)] = 0
         grid[35:55, 40:41][:, : max(0, upto - 40)] = 0
-        # PNG row r is cell row r (y = origin_y + r * resolution), as MapUpdateData defines it
-        return _png(grid), upto * 50 * 0.01
+        # grid row r is y = origin_y + r * res; the PNG's row 0 is the top (largest y), as the navigator writes it
+        return _png(np.ascontiguousarray(grid[::-1])), upto * 50 * 0.01
 
     def _vlm_call(self, bus: EventBus, prompt_id: str, latency: float, raw: str, error: str | None = None) -> None:
         bus.publish(VLMCallData(backend="scripted", model="scripted-vlm", prompt_id=prompt_id, prompt_version="1",
@@ -165,12 +165,12 @@ class ScriptedMission:
         bus.publish(TargetData(source="frontier", x=4.0, y=2.5, reason="nearest frontier with the highest utility"))
 
         for step in range(n):
-            control.wait_if_paused()
-            if control.cancel_requested:
+            wait_while_paused(control)
+            if is_canceled(control) and not is_stopped(control):
                 result = MissionResultData(success=False, steps=step, path_length=path_length, vlm_calls=vlm_calls,
                                            vlm_latency_s=vlm_latency, elapsed_s=time.monotonic() - t0, failure_cause="canceled")
                 break
-            if control.stop_requested:
+            if is_stopped(control):
                 bus.publish(StepData(step=step, x=prev[0] if prev else _PATH[0][0], y=prev[1] if prev else _PATH[0][1],
                                      yaw=0.0, command="stop", path_length=path_length))
                 result = MissionResultData(success=False, steps=step, path_length=path_length, vlm_calls=vlm_calls,

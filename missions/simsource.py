@@ -35,7 +35,8 @@ def build_sim_mission(rec: MissionRecord, store: Store, config: Any) -> Any:
         scene = load_registered_scene(rec.scene["scene_id"], store.data_dir)
     kwargs: dict[str, Any] = dict(
         goal=goal, scene_seed=scene_seed, scene=scene, robot=rec.robot, planner=rec.planner,
-        vlm=config.vlm, vlm_preset=config.vlm_preset, max_steps=rec.max_steps, seed=0,
+        vlm=config.vlm,
+        vlm_preset=rec.vlm.split(":", 1)[1] if rec.vlm.startswith("sim:") else config.vlm_preset, max_steps=rec.max_steps, seed=0,
     )
     for opt in ("vlm_model", "vlm_url"):
         if getattr(config, opt, None):

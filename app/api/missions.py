@@ -82,7 +82,9 @@ def submit(body: MissionCreate, request: Request, response: Response, store: Sto
         parse_body(robot)
     except EmbodimentError as exc:
         raise ApiProblem(422, str(exc)) from None
-    vlm = settings.vlm if settings.vlm != "sim" else f"sim:{settings.vlm_preset}"
+    if settings.vlm != "sim" and body.vlm_preset:
+        raise ApiProblem(422, f"this server runs the {settings.vlm} VLM; vlm_preset applies to the simulated VLM only")
+    vlm = settings.vlm if settings.vlm != "sim" else f"sim:{body.vlm_preset or settings.vlm_preset}"
     rec = store.create_mission(
         goal=goal, scene=scene, robot=robot, planner=body.planner or settings.planner, vlm=vlm,
         max_steps=body.max_steps or settings.max_steps, labels=body.labels, source=request.app.state.source,

@@ -73,6 +73,8 @@ class MissionCreate(Strict):
     robot: str | None = Field(None, max_length=40, description="a preset (habitat, go2, g1, wheeled) or LxW in metres")
     planner: Literal["fmm", "drl"] | None = None
     max_steps: int | None = Field(None, ge=1, le=5000)
+    vlm_preset: Literal["perfect", "default", "hard"] | None = Field(
+        None, description="simulated VLM preset for this mission (only when the server runs the simulated VLM)")
     labels: list[str] = Field(default_factory=list, max_length=20)
 
     @field_validator("robot")

@@ -31,12 +31,9 @@ HM3D = ["chair", "bed", "plant", "toilet", "tv_monitor", "sofa"]
 def known_categories() -> list[str]:
     cats: list[str] = []
     try:
-        from navcore.sim import generate
+        from navcore.sim.catalog import CATALOG
 
-        for name in ("CATEGORIES", "ALL_CATEGORIES", "OBJECT_CATEGORIES", "OPEN_VOCAB_CATEGORIES"):
-            value = getattr(generate, name, None)
-            if value:
-                cats.extend(value if not isinstance(value, dict) else value.keys())
+        cats.extend(CATALOG)
     except Exception:  # the simulator is optional for the console
         pass
     seen: list[str] = []
