@@ -12,6 +12,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from app.api.schemas import PATH_REFUSAL, refuses_path
 from missions.runner import MissionConflict, MissionNotFound
 
 PROBLEM = "application/problem+json"
@@ -37,8 +38,14 @@ def problem(status: int, detail: str, headers: dict[str, str] | None = None, **e
 def _sentence(errors: list[dict[str, Any]]) -> str:
     parts = []
     for e in errors[:5]:
-        loc = [str(x) for x in e.get("loc", ()) if x not in ("body", "query", "path", "header")]
+        loc = [str(x) for x in e.get("loc", ())]
+        if loc and loc[0] in ("body", "query", "path", "header"):
+            loc = loc[1:]
         msg = str(e.get("msg", "invalid")).removeprefix("Value error, ")
+        if e.get("type") == "extra_forbidden":
+            msg = "unknown field"
+            if isinstance(e.get("input"), str) and refuses_path(e["input"]):
+                msg += f"; {PATH_REFUSAL}"
         parts.append(f"{'.'.join(loc)}: {msg}" if loc else msg)
     more = f" (and {len(errors) - 5} more)" if len(errors) > 5 else ""
     return "invalid request: " + "; ".join(parts) + more
@@ -59,8 +66,10 @@ def install(app: FastAPI) -> None:
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_req: Request, exc: RequestValidationError) -> JSONResponse:
-        errors = [{k: v for k, v in e.items() if k in ("loc", "msg", "type")} for e in exc.errors()]
-        return problem(422, _sentence(errors), errors=[{**e, "loc": [str(x) for x in e["loc"]]} for e in errors])
+        raw = list(exc.errors())
+        errors = [{"loc": [str(x) for x in e.get("loc", ())], "msg": str(e.get("msg", "")), "type": str(e.get("type", ""))}
+                  for e in raw]
+        return problem(422, _sentence(raw), errors=errors)
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_req: Request, exc: StarletteHTTPException) -> JSONResponse:

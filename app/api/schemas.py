@@ -19,8 +19,12 @@ _PATHLIKE = re.compile(r"[/\\]|^~|\.\.|^[A-Za-z]:|^file:|\.(json|gz|glb|gltf|ply
 PATH_REFUSAL = "file paths are not accepted here: scenes come from seeds or registered scene ids"
 
 
+def refuses_path(value: str) -> bool:
+    return bool(_PATHLIKE.search(value))
+
+
 def refuse_path(value: str, what: str) -> str:
-    if _PATHLIKE.search(value):
+    if refuses_path(value):
         raise ValueError(f"{what} {value!r} looks like a file path; {PATH_REFUSAL}")
     return value
 
