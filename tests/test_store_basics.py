@@ -1,0 +1,82 @@
+"""The store: Alembic schema equals the models, WAL mode, blobs by SHA-256, crash recovery."""
+
+from __future__ import annotations
+
+import sqlite3
+
+from alembic.autogenerate import compare_metadata
+from alembic.migration import MigrationContext
+
+from missions.models import Base
+from missions.store import MissionQuery, Store
+from navcore.events import Event, sha256_hex
+
+
+def new_mission(store: Store, **kw):
+    args = dict(goal={"kind": "category", "category": "chair"}, scene={"seed": 0}, robot="habitat", planner="fmm",
+                vlm="sim:default", max_steps=10)
+    args.update(kw)
+    return store.create_mission(**args)
+
+
+def test_migrations_build_exactly_the_models_schema(tmp_path):
+    store = Store(tmp_path)
+    with store.engine.connect() as conn:
+        diff = compare_metadata(MigrationContext.configure(conn), Base.metadata)
+        version = conn.exec_driver_sql("select version_num from alembic_version").scalar()
+    assert diff == [], f"models and migrations disagree: {diff}"
+    assert version == "0001"
+    Store(tmp_path).close()  # running the migrations again is a no-op
+    con = sqlite3.connect(tmp_path / "fsunav.db")
+    assert con.execute("pragma journal_mode").fetchone()[0] == "wal"
+    con.close()
+
+
+def test_events_and_blobs_round_trip(tmp_path):
+    store = Store(tmp_path)
+    m = new_mission(store)
+    jpg = b"\xff\xd8fake-jpeg"
+    ref = sha256_hex(jpg)
+    store.append_events(m.id, [Event(type="step", seq=1, t=0.5, data={"step": 0, "frame_ref": ref})], {ref: jpg})
+    store.append_events(m.id, [Event(type="cooldown", seq=2, t=0.6, data={"kind": "short"})])
+    assert store.blob_path(ref).read_bytes() == jpg and store.blob_path(ref).name == ref
+    art = store.artifact(ref, mission_id=m.id)
+    assert art is not None and art.kind == "frame" and art.media_type == "image/jpeg"
+    assert [e.seq for e in store.events(m.id)] == [1, 2]
+    assert [e.type for e in store.events(m.id, types=["cooldown"])] == ["cooldown"]
+    assert store.get_mission(m.id).last_seq == 2
+    # a second store over the same directory (a restart) reads the same
+    again = Store(tmp_path)
+    assert again.events(m.id, after_seq=1)[0].data == {"kind": "short"}
+
+
+def test_recover_after_crash_only_touches_live_missions(tmp_path):
+    store = Store(tmp_path)
+    ids = {}
+    for status in ("queued", "running", "paused", "canceling", "succeeded"):
+        m = new_mission(store)
+        store.set_status(m.id, status)
+        ids[status] = m.id
+    marked = store.recover_after_crash()
+    assert sorted(marked) == sorted(ids[s] for s in ("running", "paused", "canceling"))
+    assert store.get_mission(ids["queued"]).status == "queued"  # re-queued by the runner at start
+    assert store.get_mission(ids["succeeded"]).status == "succeeded"
+    assert store.get_mission(ids["running"]).status == "interrupted"
+
+
+def test_compare_and_set_status(tmp_path):
+    store = Store(tmp_path)
+    m = new_mission(store)
+    assert store.set_status(m.id, "running", only_from=["queued"])
+    assert not store.set_status(m.id, "running", only_from=["queued"]), "a second start loses the race"
+
+
+def test_keyset_pages_do_not_skip_when_missions_arrive(tmp_path):
+    store = Store(tmp_path)
+    ids = [new_mission(store).id for _ in range(5)]
+    page1, more = store.list_missions(MissionQuery(limit=2))
+    assert [m.id for m in page1] == ids[:2:-1][:2] and more is not None
+    new_mission(store)  # arrives between two page requests
+    page2, more = store.list_missions(MissionQuery(limit=2, before_pk=more))
+    page3, more = store.list_missions(MissionQuery(limit=2, before_pk=more))
+    assert [m.id for m in page1 + page2 + page3] == ids[::-1] and more is None
