@@ -1,7 +1,61 @@
-"""fsunav cerebellum ... (to be filled in)."""
+"""fsunav cerebellum train | bench: train the DRL local planner and compare local planners."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import typer
 
+from app.commands._common import fail, info
+
 app = typer.Typer(no_args_is_help=True)
+
+
+@app.command("train")
+def train_command(
+    steps: int = typer.Option(1_000_000, "--steps", help="Environment steps (all vectorised envs together)."),
+    out: Path = typer.Option(Path("runs/cerebellum"), "--out", help="Run directory: checkpoint, policy.npz, card, curve."),
+    resume: bool = typer.Option(False, "--resume", help="Continue from OUT/checkpoint.pt."),
+    seed: int = typer.Option(0, "--seed", help="One fixed seed gives a reproducible run."),
+    envs: int = typer.Option(32, "--envs", help="Vectorised environments."),
+    eval_every: int = typer.Option(100_000, "--eval-every", help="Env steps between held-out evaluations."),
+    checkpoint_every: int = typer.Option(25_000, "--checkpoint-every", help="Env steps between checkpoints."),
+) -> None:
+    """Train the PointNet + SAC planner with the size curriculum."""
+    if steps <= 0 or envs <= 0 or eval_every <= 0 or checkpoint_every <= 0:
+        fail("--steps, --envs, --eval-every and --checkpoint-every must be positive")
+    if resume and not (out / "checkpoint.pt").is_file():
+        fail(f"--resume: no checkpoint at {out / 'checkpoint.pt'}")
+    from navcore.cerebellum.train import TrainConfig, train
+
+    cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every)
+    train(cfg, out, resume=resume)
+    info(f"done: {out / 'policy.npz'}, {out / 'card.json'}, {out / 'learning_curve.png'}")
+
+
+@app.command("bench")
+def bench_command(
+    planner: str = typer.Option("drl", "--planner", help="drl | dwa | straight"),
+    robot: str = typer.Option("go2", "--robot", help="g1 | go2 | wheeled | LxW in metres, e.g. 0.9x0.6"),
+    maps: str = typer.Option("procedural:0:20", "--maps", help="procedural:A:B (held-out seeds) or rosmap:PATH.yaml"),
+    episodes: int = typer.Option(50, "--episodes", help="Episodes in total."),
+    dynamic: bool = typer.Option(False, "--dynamic", help="People cross the robot's path."),
+    out: Path = typer.Option(Path("bench.json"), "--out", help="Where the JSON result goes."),
+    weights: Path | None = typer.Option(None, "--weights", help="policy.npz for --planner drl (default: shipped)."),
+    seed: int = typer.Option(0, "--seed", help="Start/goal and people sampling seed."),
+) -> None:
+    """Run a local planner on held-out maps and write success / collision / timeout / latency JSON."""
+    from navcore.cerebellum.bench import BenchError, run_bench
+    from navcore.embodiment import EmbodimentError
+
+    if episodes <= 0:
+        fail("--episodes must be positive")
+    try:
+        result = run_bench(planner, robot, maps, episodes, dynamic=dynamic, weights=weights, seed=seed)
+    except (BenchError, EmbodimentError) as exc:
+        fail(str(exc))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2))
+    keys = ("success_rate", "collision_rate", "timeout_rate", "mean_time_to_goal_s", "step_latency_ms_p50")
+    info(f"{planner} on {robot} ({maps}{', dynamic' if dynamic else ''}): " + ", ".join(f"{k}={result[k]}" for k in keys))

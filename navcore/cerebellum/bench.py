@@ -1,0 +1,178 @@
+"""Benchmark local planners on held-out maps: success, collisions, timeouts, time, latency.
+
+Episodes: start/goal pairs 3-10 m apart along a geodesic path for this body
+(Fast Marching on the map, obstacles inflated by half the body width). The
+planner never sees the map: like in the navigator, it gets a sub-goal
+``SUBGOAL_AHEAD`` metres along that global path, plus the lidar points, the
+odometry pose and velocity. Episode k is the same for every planner (its own
+seed), so planners are compared on identical start/goal pairs and people.
+``step_latency_ms_*`` time ``planner.plan`` only (features + network or DWA
+rollouts), not the simulator's ray casting.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from navcore.cerebellum.curriculum import STAGES
+from navcore.cerebellum.env import EpisodeConfig, EpisodeSpec, NavEnv
+from navcore.cerebellum.maps import (
+    MAP_RES,
+    MAP_SIZE_CELLS,
+    GridMap,
+    MapError,
+    load_rosmap,
+    procedural_map,
+)
+from navcore.cerebellum.planner import make_planner
+from navcore.cerebellum.world import DT
+from navcore.embodiment import Embodiment, parse_body
+from navcore.types import Observation, Pose2D
+
+BENCH_SALT = 90_210  # procedural:A:B maps are SeedSequence([BENCH_SALT, seed]): never a training map
+BENCH_STAGE = len(STAGES) - 1  # benchmark maps are as cluttered and narrow as the last curriculum stage
+SUBGOAL_AHEAD = 2.5  # m along the global path, the middle of training's 1.5-3.5 m
+BATCH = 16  # episodes simulated side by side (the planners still run one robot at a time)
+
+
+class BenchError(ValueError):
+    """Bad benchmark arguments (planner, maps) or a map this body cannot use."""
+
+
+def parse_maps(spec: str, body: Embodiment) -> list[GridMap]:
+    kind, _, rest = spec.partition(":")
+    if kind == "procedural":
+        try:
+            a, b = (int(x) for x in rest.split(":"))
+        except ValueError:
+            raise BenchError(f"bad --maps {spec!r}: use procedural:A:B (seeds A..B-1), e.g. procedural:0:20") from None
+        if a < 0 or b <= a:
+            raise BenchError(f"bad --maps {spec!r}: need 0 <= A < B")
+        out = []
+        for s in range(a, b):
+            g = procedural_map(np.random.default_rng([BENCH_SALT, s]), STAGES[BENCH_STAGE], body.width,
+                               n=MAP_SIZE_CELLS, res=MAP_RES)
+            g.name = f"procedural:{s}:{g.name}"
+            out.append(g)
+        return out
+    if kind == "rosmap":
+        if not rest:
+            raise BenchError(f"bad --maps {spec!r}: use rosmap:PATH.yaml")
+        try:
+            return [load_rosmap(Path(rest))]
+        except MapError as exc:
+            raise BenchError(str(exc)) from None
+    raise BenchError(f"bad --maps {spec!r}: use procedural:A:B or rosmap:PATH.yaml")
+
+
+def _body_array(b: Embodiment) -> np.ndarray:
+    return np.array([b.l_front, b.l_rear, b.width / 2, b.v_max, b.w_max, b.a_v_max, b.a_w_max])
+
+
+def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool = False,
+              weights: Path | None = None, seed: int = 0) -> dict:
+    if planner not in ("drl", "dwa", "straight"):
+        raise BenchError(f"unknown planner {planner!r}: use drl, dwa or straight")
+    body = parse_body(robot)
+    grids = parse_maps(maps, body)
+    shape = grids[0].shape
+    if planner == "drl":
+        try:
+            make_planner("drl", body, weights)
+        except FileNotFoundError as exc:
+            raise BenchError(str(exc)) from None
+    n = min(BATCH, episodes)
+    queue = list(range(episodes))
+    current = [-1] * n
+    people = STAGES[BENCH_STAGE].people
+
+    def next_rng(i: int) -> np.random.Generator:
+        current[i] = queue.pop(0) if queue else -1
+        return np.random.default_rng([BENCH_SALT, seed, max(current[i], 0) + (episodes if current[i] < 0 else 0)])
+
+    def sampler(i: int, rng: np.random.Generator) -> EpisodeSpec:
+        k = max(current[i], 0)
+        return EpisodeSpec(grids[k % len(grids)], _body_array(body), BENCH_STAGE, 0, dynamic, people, 360.0, False, SUBGOAL_AHEAD)
+
+    env = NavEnv(n, sampler, seed=seed, grid_shape=shape, res=grids[0].res, episode=EpisodeConfig(), noise=False)
+    env.rng_for_reset = next_rng
+    planners = [make_planner(planner, body, weights) for _ in range(n)]
+    try:
+        env.reset()
+    except RuntimeError:
+        raise BenchError(f"no start/goal pair 3-10 m apart fits a {body.name} body on {maps}") from None
+    camera = body.camera()
+    blank_rgb, blank_depth = np.zeros((1, 1, 3), np.uint8), np.zeros((1, 1), np.float32)
+    results: dict[int, dict] = {}
+    latencies: list[float] = []
+    t_start, steps = time.perf_counter(), 0
+    desired = np.zeros((n, 2))
+    while len(results) < episodes:
+        for i in range(n):
+            if current[i] < 0:
+                desired[i] = 0.0
+                continue
+            x, y, yaw = env.world.pose[i]
+            obs = Observation(blank_rgb, blank_depth, Pose2D(float(x), float(y), float(yaw)), camera, steps * DT,
+                              points=env.points_xy(i), velocity=(float(env.world.vel[i, 0]), float(env.world.vel[i, 1])))
+            t0 = time.perf_counter()
+            cmd = planners[i].plan(obs, env.subgoal[i])
+            latencies.append(time.perf_counter() - t0)
+            desired[i] = (0.0, 0.0) if cmd.stop else (cmd.v, cmd.w)
+        ids_before = list(current)  # step_velocity resets finished envs onto their next episode
+        try:
+            _, _, _, _, _, outcomes = env.step_velocity(desired)
+        except RuntimeError:
+            raise BenchError(f"no start/goal pair 3-10 m apart fits a {body.name} body on {maps}") from None
+        steps += 1
+        for o in outcomes:
+            k = ids_before[o.env]
+            planners[o.env].reset()
+            if k >= 0 and k not in results:
+                results[k] = {"episode": k, "success": o.success, "collision": o.collision, "timeout": o.timeout,
+                              "time_s": round(o.steps * DT, 2), "path_length": round(o.path_length, 3),
+                              "geodesic": round(o.geodesic, 3)}
+    rows = [results[k] for k in sorted(results)]
+    return summarise(planner, body, maps, dynamic, rows, latencies, time.perf_counter() - t_start, weights, seed)
+
+
+def summarise(planner: str, body: Embodiment, maps: str, dynamic: bool, rows: list[dict], latencies: list[float],
+              wall: float, weights: Path | None, seed: int) -> dict:
+    ok = [r for r in rows if r["success"]]
+    lat = np.array(latencies) * 1000.0
+    mean = lambda xs: round(float(np.mean(xs)), 3) if xs else None  # noqa: E731
+    spl = [r["geodesic"] / max(r["path_length"], r["geodesic"]) if r["success"] else 0.0 for r in rows]
+    wpath = None
+    if planner == "drl":
+        from navcore.cerebellum.planner import DEFAULT_WEIGHTS
+
+        wp = Path(weights) if weights else DEFAULT_WEIGHTS
+        wpath = {"path": wp.name, "sha256": hashlib.sha256(wp.read_bytes()).hexdigest()[:16]}
+    return {
+        "planner": planner,
+        "robot": body.name,
+        "body": {k: v for k, v in asdict(body).items() if k in ("l_front", "l_rear", "width", "v_max", "w_max", "a_v_max", "a_w_max")},
+        "maps": maps,
+        "dynamic": dynamic,
+        "episodes": len(rows),
+        "success_rate": round(float(np.mean([r["success"] for r in rows])), 3),
+        "collision_rate": round(float(np.mean([r["collision"] for r in rows])), 3),
+        "timeout_rate": round(float(np.mean([r["timeout"] for r in rows])), 3),
+        "mean_time_to_goal_s": mean([r["time_s"] for r in ok]),
+        "mean_path_length": mean([r["path_length"] for r in ok]),
+        "mean_geodesic": mean([r["geodesic"] for r in rows]),
+        "spl": round(float(np.mean(spl)), 3),
+        "step_latency_ms_p50": round(float(np.percentile(lat, 50)), 4) if len(lat) else None,
+        "step_latency_ms_p99": round(float(np.percentile(lat, 99)), 4) if len(lat) else None,
+        "planner_calls": int(len(lat)),
+        "wall_s": round(wall, 1),
+        "seed": seed,
+        "subgoal_ahead_m": SUBGOAL_AHEAD,
+        "weights": wpath,
+        "episode_results": rows,
+    }

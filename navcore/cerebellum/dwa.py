@@ -1,0 +1,130 @@
+"""The Dynamic Window Approach (Fox, Burgard & Thrun 1997): the paper's classical baseline.
+
+Written to be a strong baseline, not a straw man:
+
+- **full velocity window**: target velocities are sampled over the whole
+  [0, v_max] x [-w_max, w_max] box, not only what one period reaches;
+- **acceleration-aware trajectories**: each rollout ramps from the current
+  (v, w) toward its target at a_v_max / a_w_max, so a fast body that must
+  brake sees where braking really ends;
+- **look-ahead that scales with speed**: each rollout lasts ``horizon_base``
+  plus its own stopping time, so faster candidates look further;
+- **footprint-aware clearance**: distances are to the body rectangle
+  [L_front, L_rear, W], not to a circle around it;
+- vectorised over all samples, time steps and obstacle points at once.
+
+Scoring (larger is better) over admissible rollouts (clearance > ``safety``
+along the whole rollout): ``w_progress`` x distance gained toward the goal,
+``w_heading`` x alignment of the final heading with the goal, ``w_clearance``
+x min(clearance, ``clearance_cap``), ``w_speed`` x v / v_max.
+Weights were tuned on validation maps (procedural seeds 1000-1019, see
+docs/cerebellum.md), not on the benchmark maps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from navcore.cerebellum.world import DT, accel_limited
+
+
+@dataclass(frozen=True)
+class DWAConfig:
+    v_samples: int = 9  # target speeds over [0, v_max]
+    w_samples: int = 15  # target turn rates over [-w_max, w_max]
+    sim_dt: float = 0.2  # s between rollout poses (0.2 s keeps 10 cm spacing at 0.5 m/s)
+    horizon_base: float = 1.5  # s, plus each rollout's stopping time
+    horizon_max: float = 4.0  # s
+    safety: float = 0.05  # m, minimum admissible clearance of the footprint
+    clearance_cap: float = 0.5  # m; more clearance than this earns nothing
+    w_progress: float = 1.0
+    w_heading: float = 0.3
+    w_clearance: float = 0.6
+    w_speed: float = 0.2
+    max_points: int = 90  # nearest point per 4 deg sector, as the DRL planner sees them
+
+
+class DWA:
+    """Vectorised DWA for one rectangular body. ``plan`` returns the next (v, w)."""
+
+    def __init__(self, dims: np.ndarray, limits: np.ndarray, cfg: DWAConfig = DWAConfig(), dt: float = DT):
+        self.lf, self.lr, self.wh = (float(x) for x in dims)
+        self.limits = np.asarray(limits, dtype=np.float64)
+        self.cfg, self.dt = cfg, dt
+        v_max, w_max = self.limits[0], self.limits[1]
+        vs = np.linspace(0.0, v_max, cfg.v_samples)
+        ws = np.linspace(-w_max, w_max, cfg.w_samples)
+        self.targets = np.stack(np.meshgrid(vs, ws, indexing="ij"), -1).reshape(-1, 2)
+        self.n_steps = int(np.ceil(cfg.horizon_max / cfg.sim_dt))
+
+    def rollouts(self, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Poses (S, T, 3) in the current robot frame, a (S, T) mask of steps inside each horizon, first commands (S, 2)."""
+        cfg, lim = self.cfg, self.limits
+        s = len(self.targets)
+        cur = np.broadcast_to(np.asarray(vel, dtype=np.float64), (s, 2)).copy()
+        first = accel_limited(self.targets, cur, lim, self.dt)
+        x = np.zeros(s)
+        y = np.zeros(s)
+        th = np.zeros(s)
+        poses = np.zeros((s, self.n_steps, 3))
+        cur = first.copy()
+        for t in range(self.n_steps):
+            v, w = cur[:, 0], cur[:, 1]
+            mid = th + 0.5 * w * cfg.sim_dt
+            x = x + v * cfg.sim_dt * np.cos(mid)
+            y = y + v * cfg.sim_dt * np.sin(mid)
+            th = th + w * cfg.sim_dt
+            poses[:, t] = np.stack([x, y, th], -1)
+            cur = accel_limited(self.targets, cur, lim, cfg.sim_dt)
+        horizon = np.minimum(cfg.horizon_base + self.targets[:, 0] / lim[2], cfg.horizon_max)
+        mask = (np.arange(1, self.n_steps + 1)[None] * cfg.sim_dt) <= horizon[:, None] + 1e-9
+        return poses, mask, first
+
+    def clearance(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(S, T) distance from the body rectangle at each rollout pose to the nearest point."""
+        if len(points) == 0:
+            return np.full(poses.shape[:2], np.inf)
+        p = points.astype(np.float32)
+        x, y = poses[..., 0:1].astype(np.float32), poses[..., 1:2].astype(np.float32)
+        c, s = np.cos(poses[..., 2:3]).astype(np.float32), np.sin(poses[..., 2:3]).astype(np.float32)
+        dx = p[:, 0] - x  # (S, T, N), float32: this is the whole cost of DWA
+        dy = p[:, 1] - y
+        rx = c * dx + s * dy
+        ry = c * dy - s * dx
+        # distance to the rectangle [-lr, lf] x [-wh, wh], negative inside (as world.point_rect_distance)
+        ex = np.maximum(np.maximum(-self.lr - rx, rx - self.lf), 0.0)
+        ey = np.maximum(np.abs(ry) - self.wh, 0.0)
+        out = np.sqrt(ex * ex + ey * ey)
+        inside = (ex == 0) & (ey == 0)
+        if inside.any():
+            out = np.where(inside, -np.minimum(np.minimum(rx + self.lr, self.lf - rx), self.wh - np.abs(ry)), out)
+        return out.min(axis=-1)
+
+    def plan(self, points: np.ndarray, goal: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Robot-frame obstacle points (N, 2), robot-frame goal (2,), current (v, w) -> command (v, w)."""
+        cfg = self.cfg
+        poses, mask, first = self.rollouts(vel)
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        reach = self.limits[0] * cfg.horizon_max + max(self.lf, self.lr, self.wh) + cfg.clearance_cap
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < reach]
+        clear = np.where(mask, self.clearance(poses, pts), np.inf).min(axis=1)
+        last = np.maximum(mask.sum(axis=1) - 1, 0)
+        end = poses[np.arange(len(poses)), last]
+        g_dist0 = float(np.hypot(goal[0], goal[1]))
+        g_dist = np.hypot(goal[0] - end[:, 0], goal[1] - end[:, 1])
+        heading_err = np.abs(np.angle(np.exp(1j * (np.arctan2(goal[1] - end[:, 1], goal[0] - end[:, 0]) - end[:, 2]))))
+        score = (cfg.w_progress * (g_dist0 - g_dist)
+                 + cfg.w_heading * (1.0 - heading_err / np.pi)
+                 + cfg.w_clearance * np.minimum(clear, cfg.clearance_cap)
+                 + cfg.w_speed * self.targets[:, 0] / self.limits[0])
+        ok = clear > cfg.safety
+        if not ok.any():
+            # boxed in: turn in place toward the freer side if that is safe, else brake
+            turn = self.targets[:, 0] == 0.0
+            best = int(np.argmax(np.where(turn, clear, -np.inf)))
+            if clear[best] > 0.0:
+                return first[best]
+            return accel_limited(np.zeros(2), np.asarray(vel, dtype=np.float64), self.limits, self.dt)
+        return first[int(np.argmax(np.where(ok, score, -np.inf)))]

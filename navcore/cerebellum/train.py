@@ -1,0 +1,343 @@
+"""Soft Actor-Critic with the size curriculum, read top to bottom.
+
+One shared PointNet encoder learns through the critic loss; the actor uses its
+features detached. Hyper-parameters live in :class:`TrainConfig`. Outputs in
+``out/``: ``checkpoint.pt`` (resumable), ``policy.npz`` (inference weights),
+``card.json``, ``train_log.json`` and ``learning_curve.png``.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from navcore.cerebellum.curriculum import STAGES, BodyRange, Curriculum
+from navcore.cerebellum.env import EpisodeConfig, NavEnv, Outcome, stage_sampler
+from navcore.cerebellum.features import N_SECTORS, STATE_DIM
+from navcore.cerebellum.policy import Actor, NetConfig, PointEncoder, TwinCritic, export_actor
+
+EVAL_SEED = 7_000_003  # held-out maps: the eval env's own stream, never the trainer's
+
+
+@dataclass
+class TrainConfig:
+    seed: int = 0
+    total_steps: int = 1_000_000  # env transitions (all envs together)
+    n_envs: int = 32  # issue 5's prior experiment: 32 vectorised envs
+    updates_per_step: int = 4  # SAC updates per vector step (UTD 1/8 at 32 envs: ~20 updates/s in the experiment)
+    batch_size: int = 256  # SAC's standard batch
+    buffer_size: int = 400_000
+    learning_starts: int = 8_000  # transitions of random actions before learning
+    gamma: float = 0.99
+    tau: float = 0.005  # target networks' Polyak factor (SAC paper)
+    lr: float = 3e-4  # Adam, SAC paper
+    target_entropy: float = -2.0  # -|A|
+    dynamic_prob: float = 0.5  # share of training episodes with people crossing
+    eval_every: int = 100_000
+    eval_episodes_per_group: int = 16
+    eval_stage: int = len(STAGES) - 1  # evaluate on the hardest stage
+    checkpoint_every: int = 25_000
+    log_every_s: float = 30.0
+    net: NetConfig = field(default_factory=NetConfig)
+
+
+class Replay:
+    """Ring buffer of transitions; points as float16 (mm resolution is plenty for a 2-D lidar)."""
+
+    def __init__(self, size: int, k: int, state_dim: int):
+        self.size, self.n, self.i = size, 0, 0
+        self.phi = np.zeros((size, k), np.float16)
+        self.d = np.zeros((size, k), np.float16)
+        self.state = np.zeros((size, state_dim), np.float32)
+        self.nphi = np.zeros((size, k), np.float16)
+        self.nd = np.zeros((size, k), np.float16)
+        self.nstate = np.zeros((size, state_dim), np.float32)
+        self.action = np.zeros((size, 2), np.float32)
+        self.reward = np.zeros(size, np.float32)
+        self.done = np.zeros(size, np.float32)
+
+    def add(self, obs: dict, action: np.ndarray, reward: np.ndarray, nobs: dict, done: np.ndarray) -> None:
+        m = len(reward)
+        idx = (self.i + np.arange(m)) % self.size
+        self.phi[idx], self.d[idx], self.state[idx] = obs["phi"], obs["d"], obs["state"]
+        self.nphi[idx], self.nd[idx], self.nstate[idx] = nobs["phi"], nobs["d"], nobs["state"]
+        self.action[idx], self.reward[idx], self.done[idx] = action, reward, done
+        self.i = (self.i + m) % self.size
+        self.n = min(self.n + m, self.size)
+
+    def sample(self, rng: np.random.Generator, b: int) -> dict[str, torch.Tensor]:
+        j = rng.integers(0, self.n, b)
+        t = lambda a: torch.from_numpy(np.asarray(a[j], dtype=np.float32))  # noqa: E731
+        return {"phi": t(self.phi), "d": t(self.d), "state": t(self.state), "nphi": t(self.nphi), "nd": t(self.nd),
+                "nstate": t(self.nstate), "action": t(self.action), "reward": t(self.reward), "done": t(self.done)}
+
+
+def _dims(state: torch.Tensor) -> torch.Tensor:
+    return state[:, 9:12]  # l_front, l_rear, half width (features.state_vector)
+
+
+class SAC:
+    def __init__(self, cfg: TrainConfig):
+        self.cfg = cfg
+        n = cfg.net
+        self.encoder, self.actor, self.critic = PointEncoder(n), Actor(n), TwinCritic(n)
+        self.encoder_t, self.critic_t = copy.deepcopy(self.encoder), copy.deepcopy(self.critic)
+        for p in list(self.encoder_t.parameters()) + list(self.critic_t.parameters()):
+            p.requires_grad_(False)
+        self.log_alpha = torch.zeros(1, requires_grad=True)
+        self.q_opt = torch.optim.Adam(list(self.critic.parameters()) + list(self.encoder.parameters()), lr=cfg.lr)
+        self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr)
+        self.a_opt = torch.optim.Adam([self.log_alpha], lr=cfg.lr)
+
+    @torch.no_grad()
+    def act(self, obs: dict, deterministic: bool = False) -> np.ndarray:
+        phi, d, s = (torch.from_numpy(obs[k]) for k in ("phi", "d", "state"))
+        feat = self.encoder(phi, d, _dims(s))
+        if deterministic:
+            return torch.tanh(self.actor(feat, s)[0]).numpy()
+        return self.actor.sample(feat, s)[0].numpy()
+
+    def update(self, b: dict[str, torch.Tensor]) -> dict[str, float]:
+        cfg, alpha = self.cfg, self.log_alpha.exp().detach()
+        with torch.no_grad():
+            nfeat = self.encoder_t(b["nphi"], b["nd"], _dims(b["nstate"]))
+            na, nlogp = self.actor.sample(nfeat, b["nstate"])
+            q1t, q2t = self.critic_t(nfeat, b["nstate"], na)
+            target = b["reward"] + cfg.gamma * (1.0 - b["done"]) * (torch.min(q1t, q2t) - alpha * nlogp)
+        feat = self.encoder(b["phi"], b["d"], _dims(b["state"]))
+        q1, q2 = self.critic(feat, b["state"], b["action"])
+        q_loss = nn.functional.mse_loss(q1, target) + nn.functional.mse_loss(q2, target)
+        self.q_opt.zero_grad(set_to_none=True)
+        q_loss.backward()
+        self.q_opt.step()
+
+        featd = feat.detach()  # the actor reads the encoder, it does not train it
+        for p in self.critic.parameters():
+            p.requires_grad_(False)
+        a, logp = self.actor.sample(featd, b["state"])
+        q1p, q2p = self.critic(featd, b["state"], a)
+        pi_loss = (alpha * logp - torch.min(q1p, q2p)).mean()
+        self.pi_opt.zero_grad(set_to_none=True)
+        pi_loss.backward()
+        self.pi_opt.step()
+        for p in self.critic.parameters():
+            p.requires_grad_(True)
+
+        a_loss = -(self.log_alpha * (logp.detach() + cfg.target_entropy)).mean()
+        self.a_opt.zero_grad(set_to_none=True)
+        a_loss.backward()
+        self.a_opt.step()
+
+        with torch.no_grad():
+            for net, targ in ((self.critic, self.critic_t), (self.encoder, self.encoder_t)):
+                for p, pt in zip(net.parameters(), targ.parameters(), strict=True):
+                    pt.mul_(1 - cfg.tau).add_(p, alpha=cfg.tau)
+        return {"q_loss": float(q_loss.detach()), "pi_loss": float(pi_loss.detach()), "alpha": float(alpha), "q_mean": float(q1.mean().detach()),
+                "beta": float(self.encoder.beta.detach())}
+
+    def state_dict(self) -> dict:
+        return {k: getattr(self, k).state_dict() for k in ("encoder", "actor", "critic", "encoder_t", "critic_t",
+                                                            "q_opt", "pi_opt", "a_opt")} | {"log_alpha": self.log_alpha.detach().clone()}
+
+    def load_state_dict(self, d: dict) -> None:
+        for k in ("encoder", "actor", "critic", "encoder_t", "critic_t", "q_opt", "pi_opt", "a_opt"):
+            getattr(self, k).load_state_dict(d[k])
+        with torch.no_grad():
+            self.log_alpha.copy_(d["log_alpha"])
+
+
+# --------------------------------------------------------------------------- bookkeeping
+
+
+class Tally:
+    """Rolling outcomes of the last ``n`` training episodes per group."""
+
+    def __init__(self, groups: int, n: int = 100):
+        self.n, self.rows = n, [[] for _ in range(groups)]
+
+    def add(self, o: Outcome) -> None:
+        r = self.rows[o.group]
+        r.append((o.success, o.collision, o.timeout))
+        del r[: -self.n]
+
+    def rates(self, g: int) -> dict[str, float]:
+        r = np.array(self.rows[g], dtype=float).reshape(-1, 3)
+        if len(r) == 0:
+            return {"success": 0.0, "collision": 0.0, "timeout": 0.0, "n": 0}
+        return {"success": float(r[:, 0].mean()), "collision": float(r[:, 1].mean()), "timeout": float(r[:, 2].mean()), "n": len(r)}
+
+
+def evaluate(agent: SAC, cfg: TrainConfig, curriculum: Curriculum, n_envs: int = 16) -> dict:
+    """Deterministic policy on held-out maps of ``cfg.eval_stage``, static, the same maps every time."""
+    from navcore.cerebellum.curriculum import sample_body
+    from navcore.cerebellum.env import EpisodeSpec
+    from navcore.cerebellum.maps import procedural_map
+
+    groups = curriculum.n_groups
+    counter = {"k": 0}
+
+    def sampler(i: int, rng: np.random.Generator) -> EpisodeSpec:
+        g = counter["k"] % groups
+        counter["k"] += 1
+        body = sample_body(rng, g, BodyRange())
+        spec = STAGES[cfg.eval_stage]
+        return EpisodeSpec(procedural_map(rng, spec, 2 * body[2]), body, cfg.eval_stage, g, False, (0, 0), 360.0, False, 2.5)
+
+    env = NavEnv(n_envs, sampler, seed=EVAL_SEED, noise=False)
+    obs = env.reset()
+    want = cfg.eval_episodes_per_group
+    res: list[list[Outcome]] = [[] for _ in range(groups)]
+    while min(len(r) for r in res) < want:
+        obs, _, _, _, _, outs = env.step(agent.act(obs, deterministic=True))
+        for o in outs:
+            if len(res[o.group]) < want:
+                res[o.group].append(o)
+    out = {}
+    for g, r in enumerate(res):
+        out[str(g)] = {"success": float(np.mean([o.success for o in r])), "collision": float(np.mean([o.collision for o in r])),
+                       "timeout": float(np.mean([o.timeout for o in r])), "episodes": len(r)}
+    return out
+
+
+def plot_curves(log: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = log["rows"]
+    if not rows:
+        return
+    groups = len(rows[0]["groups"])
+    fig, axes = plt.subplots(groups, 1, figsize=(8, 2.4 * groups), sharex=True)
+    steps = [r["step"] for r in rows]
+    for g, ax in enumerate(np.atleast_1d(axes)):
+        for key, colour in (("success", "tab:green"), ("collision", "tab:red"), ("timeout", "tab:orange")):
+            ax.plot(steps, [r["groups"][g][key] for r in rows], color=colour, label=f"train {key}")
+        ev = [(e["step"], e["groups"][str(g)]) for e in log["evals"]]
+        if ev:
+            ax.plot([s for s, _ in ev], [v["success"] for _, v in ev], "o--", color="tab:green", alpha=0.6, label="eval success")
+            ax.plot([s for s, _ in ev], [v["collision"] for _, v in ev], "o--", color="tab:red", alpha=0.6, label="eval collision")
+        ax2 = ax.twinx()
+        ax2.step(steps, [r["groups"][g]["stage"] for r in rows], where="post", color="k", alpha=0.4)
+        ax2.set_ylim(-0.2, len(STAGES) - 0.8)
+        ax2.set_ylabel("stage")
+        ax.set_ylim(0, 1)
+        ax.set_ylabel(f"group {g}")
+    np.atleast_1d(axes)[0].legend(loc="upper left", fontsize=7, ncol=3)
+    np.atleast_1d(axes)[-1].set_xlabel("env steps")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _progress(step: int, total: int, t0: float, step0: int, extra: str) -> None:
+    frac = step / max(total, 1)
+    rate = (step - step0) / max(time.time() - t0, 1e-9)
+    eta = (total - step) / max(rate, 1e-9)
+    bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+    print(f"[{bar}] {step}/{total} {100 * frac:5.1f}% {rate:6.0f} steps/s eta {eta / 60:5.1f} min | {extra}", file=sys.stderr, flush=True)
+
+
+def write_card(out: Path, cfg: TrainConfig, step: int, wall: float, curriculum: Curriculum, log: dict) -> dict:
+    card = {
+        "model": "PointNet (6-32-64, max-pool) + SAC actor (2x256), shared encoder",
+        "training_steps": step,
+        "wall_time_s": round(wall, 1),
+        "seed": cfg.seed,
+        "final_stage_per_group": {str(g): s for g, s in enumerate(curriculum.stage)},
+        "stage_history": [{"step": s, "group": g, "stage": st} for s, g, st in curriculum.history],
+        "last_eval": log["evals"][-1] if log["evals"] else None,
+        "config": asdict(cfg),
+    }
+    (out / "card.json").write_text(json.dumps(card, indent=2))
+    return card
+
+
+def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False) -> dict:
+    """Run (or resume) a training run into ``out``; returns the training log."""
+    torch.set_num_threads(1)
+    torch.manual_seed(cfg.seed)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(cfg.seed + 1)
+    agent = SAC(cfg)
+    curriculum = Curriculum()
+    log: dict = {"rows": [], "evals": [], "updates": []}
+    step, wall0 = 0, 0.0
+    ckpt = out / "checkpoint.pt"
+    if resume:
+        if not ckpt.is_file():
+            raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
+        d = torch.load(ckpt, weights_only=False)
+        agent.load_state_dict(d["agent"])
+        curriculum.load_state_dict(d["curriculum"])
+        log, step, wall0 = d["log"], d["step"], d["wall"]
+        rng.bit_generator.state = d["rng"]
+        torch.set_rng_state(d["torch_rng"])
+    env = NavEnv(cfg.n_envs, stage_sampler(curriculum, STAGES, BodyRange(), cfg.dynamic_prob, EpisodeConfig()),
+                 seed=cfg.seed + 2 + step)
+    replay = Replay(cfg.buffer_size, N_SECTORS, STATE_DIM)
+    tally = Tally(curriculum.n_groups)
+    obs = env.reset()
+    t0, step0, last_log, n_upd = time.time(), step, 0.0, 0
+    next_ckpt = (step // cfg.checkpoint_every + 1) * cfg.checkpoint_every
+    next_eval = (step // cfg.eval_every + 1) * cfg.eval_every
+    start_learning = step + cfg.learning_starts if resume else cfg.learning_starts
+    losses: list[dict] = []
+
+    def save() -> None:
+        wall = wall0 + time.time() - t0
+        torch.save({"agent": agent.state_dict(), "curriculum": curriculum.state_dict(), "log": log, "step": step,
+                    "wall": wall, "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(), "config": asdict(cfg)}, ckpt)
+        export_actor(agent.encoder, agent.actor, out / "policy.npz", cfg.net)
+        (out / "train_log.json").write_text(json.dumps(log))
+        write_card(out, cfg, step, wall, curriculum, log)
+        plot_curves(log, out / "learning_curve.png")
+
+    while step < cfg.total_steps:
+        if step < start_learning and not resume:
+            action = rng.uniform(-1, 1, (cfg.n_envs, 2)).astype(np.float32)
+        else:
+            action = agent.act(obs)
+        nobs, reward, term, trunc, final_obs, outcomes = env.step(action)
+        replay.add(obs, action, reward, final_obs, term.astype(np.float32))
+        obs = nobs
+        step += cfg.n_envs
+        for o in outcomes:
+            tally.add(o)
+            if curriculum.record(o.group, o.stage, o.success, step) and not quiet:
+                print(f"step {step}: group {o.group} promoted to stage {curriculum.stage[o.group]}", file=sys.stderr, flush=True)
+        if step >= start_learning and replay.n >= cfg.batch_size:
+            for _ in range(cfg.updates_per_step):
+                losses.append(agent.update(replay.sample(rng, cfg.batch_size)))
+                n_upd += 1
+        now = time.time()
+        if now - last_log >= cfg.log_every_s or step >= cfg.total_steps:
+            last_log = now
+            lo = {k: float(np.mean([x[k] for x in losses])) for k in losses[0]} if losses else {}
+            losses.clear()
+            row = {"step": step, "wall_s": round(wall0 + now - t0, 1), "updates": n_upd, **lo,
+                   "groups": [tally.rates(g) | {"stage": curriculum.stage[g]} for g in range(curriculum.n_groups)]}
+            log["rows"].append(row)
+            if not quiet:
+                groups = " ".join(f"g{g}:s{r['stage']} {r['success']:.2f}/{r['collision']:.2f}" for g, r in enumerate(row["groups"]))
+                _progress(step, cfg.total_steps, t0, step0, f"upd {n_upd} q {lo.get('q_loss', 0):.3f} a {lo.get('alpha', 0):.3f} | {groups}")
+        if step >= next_eval:
+            next_eval += cfg.eval_every
+            ev = evaluate(agent, cfg, curriculum)
+            log["evals"].append({"step": step, "groups": ev})
+            if not quiet:
+                print(f"eval @ {step}: " + " ".join(f"g{g} {v['success']:.2f}/{v['collision']:.2f}" for g, v in ev.items()), file=sys.stderr, flush=True)
+        if step >= next_ckpt:
+            next_ckpt += cfg.checkpoint_every
+            save()
+    save()
+    return log

@@ -1,0 +1,180 @@
+"""A vectorised 2-D world: many rectangular robots, each on its own grid, at once.
+
+Every array has the environment index first. Static obstacles are occupancy
+grids, known through their signed distance field (metres to the nearest
+obstacle surface); people are discs walking back and forth across the room.
+Robots follow unicycle kinematics with acceleration limits. Scans are ray
+casts by sphere tracing on the distance field plus exact ray-disc hits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+DT = 0.1  # s, the navigator's 10 Hz control period
+
+
+@dataclass(frozen=True)
+class ScanSpec:
+    beams: int = 180  # the embodiments' default 2-D lidar (navcore.embodiment)
+    range: float = 8.0  # m, same
+    iterations: int = 40  # sphere-tracing steps; rays that do not converge end next to a wall
+    noise: float = 0.01  # m, range noise (1 sigma) of an indoor 2-D lidar
+
+
+def point_rect_distance(px: np.ndarray, py: np.ndarray, lf: np.ndarray, lr: np.ndarray, wh: np.ndarray) -> np.ndarray:
+    """Distance (m) from robot-frame points to the body rectangle [-lr, lf] x [-wh, wh]; negative inside."""
+    dx = np.maximum(np.maximum(-lr - px, px - lf), 0.0)
+    dy = np.maximum(np.abs(py) - wh, 0.0)
+    outside = np.hypot(dx, dy)
+    inside = np.minimum(np.minimum(px + lr, lf - px), wh - np.abs(py))
+    return np.where((dx > 0) | (dy > 0), outside, -inside)
+
+
+def sample_edt(edt: np.ndarray, origin: np.ndarray, res: float, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Nearest-cell lookup of per-env distance fields. edt (E, H, W); x, y (E, ...). Outside the grid = -1."""
+    e, h, w = edt.shape
+    j = np.floor((x - origin[:, 0].reshape((e,) + (1,) * (x.ndim - 1))) / res).astype(np.int64)
+    i = np.floor((y - origin[:, 1].reshape((e,) + (1,) * (y.ndim - 1))) / res).astype(np.int64)
+    inside = (i >= 0) & (i < h) & (j >= 0) & (j < w)
+    idx = np.arange(e).reshape((e,) + (1,) * (x.ndim - 1))
+    vals = edt[idx, np.clip(i, 0, h - 1), np.clip(j, 0, w - 1)]
+    return np.where(inside, vals, -1.0)
+
+
+class BatchWorld:
+    """State of E robots (and their people) on E grids of the same shape."""
+
+    def __init__(self, n_envs: int, grid_shape: tuple[int, int], res: float, max_people: int = 4,
+                 scan: ScanSpec = ScanSpec()):
+        e = n_envs
+        self.n, self.res, self.scan_spec = e, res, scan
+        self.edt = np.zeros((e,) + tuple(grid_shape), dtype=np.float32)
+        self.origin = np.zeros((e, 2))
+        self.pose = np.zeros((e, 3))  # x, y, yaw
+        self.vel = np.zeros((e, 2))  # v, w
+        self.body = np.ones((e, 3)) * 0.2  # l_front, l_rear, w/2
+        self.limits = np.ones((e, 4))  # v_max, w_max, a_v_max, a_w_max
+        p = max_people
+        self.p_a = np.zeros((e, p, 2))  # person walks between a and b
+        self.p_b = np.zeros((e, p, 2))
+        self.p_s = np.zeros((e, p))  # position along a->b, 0..1
+        self.p_dir = np.ones((e, p))
+        self.p_speed = np.zeros((e, p))  # m/s
+        self.p_r = np.full((e, p), 0.25)  # m, a person seen by a lidar at ~0.3 m height
+        self.p_on = np.zeros((e, p), dtype=bool)
+        self.beam_angles = np.linspace(-np.pi, np.pi, scan.beams, endpoint=False) + np.pi / scan.beams
+
+    # ----------------------------------------------------------------- people
+
+    def people_xy(self) -> np.ndarray:
+        s = self.p_s[..., None]
+        return self.p_a + (self.p_b - self.p_a) * s
+
+    def _move_people(self, dt: float) -> None:
+        length = np.linalg.norm(self.p_b - self.p_a, axis=-1) + 1e-9
+        self.p_s += self.p_dir * self.p_speed * dt / length
+        over, under = self.p_s > 1.0, self.p_s < 0.0
+        self.p_s = np.clip(self.p_s, 0.0, 1.0)
+        self.p_dir = np.where(over | under, -self.p_dir, self.p_dir)
+
+    # ----------------------------------------------------------------- sensing
+
+    def scan(self, rng: np.random.Generator | None = None, envs: np.ndarray | None = None) -> np.ndarray:
+        """Ranges (E, beams) in metres from the drive centre; inf where nothing is within range."""
+        envs = np.arange(self.n) if envs is None else envs
+        sp = self.scan_spec
+        x, y, yaw = (self.pose[envs, k][:, None] for k in range(3))
+        ang = yaw + self.beam_angles[None, :]
+        cx, cy = np.cos(ang), np.sin(ang)
+        edt, origin = self.edt[envs], self.origin[envs]
+        t = np.zeros_like(ang)
+        done = np.zeros(ang.shape, dtype=bool)
+        stop = 0.6 * self.res
+        for _ in range(sp.iterations):
+            d = sample_edt(edt, origin, self.res, x + t * cx, y + t * cy)
+            hit = d < stop
+            done |= hit
+            # a nearest-cell lookup can be off by ~0.7 cell: step a little less than the distance
+            t = np.where(done, t, t + np.maximum(d - 0.7 * self.res, 0.5 * self.res))
+            done |= t >= sp.range
+            if done.all():
+                break
+        ranges = np.where(t < sp.range, t, np.inf)
+        # people: exact ray-disc intersection
+        if self.p_on[envs].any():
+            pxy = self.people_xy()[envs]  # (e, P, 2)
+            ox, oy = pxy[:, None, :, 0] - x[..., None], pxy[:, None, :, 1] - y[..., None]  # (e, 1, P)
+            b = ox * cx[..., None] + oy * cy[..., None]  # (e, B, P)
+            c2 = ox**2 + oy**2 - self.p_r[envs][:, None, :] ** 2
+            disc = b * b - c2
+            th = b - np.sqrt(np.maximum(disc, 0.0))
+            valid = (disc >= 0) & (th > 0) & self.p_on[envs][:, None, :]
+            th = np.where(valid, th, np.inf).min(axis=-1)
+            ranges = np.minimum(ranges, np.where(th < sp.range, th, np.inf))
+        if rng is not None and sp.noise > 0:
+            ranges = ranges + rng.normal(0.0, sp.noise, ranges.shape)
+            ranges = np.maximum(ranges, 0.0)
+        return ranges
+
+    def scan_points(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Robot-frame (phi, d) of the beams; d = inf where no return."""
+        return np.broadcast_to(self.beam_angles, ranges.shape), ranges
+
+    # ----------------------------------------------------------------- contact
+
+    _PERIM = np.linspace(0.0, 1.0, 72, endpoint=False)  # footprint samples: <= 7 cm apart for a 5 m perimeter
+
+    def footprint_clearance(self, envs: np.ndarray | None = None, pose: np.ndarray | None = None) -> np.ndarray:
+        """True clearance (m) between each body rectangle and the nearest obstacle or person; < 0 = contact."""
+        envs = np.arange(self.n) if envs is None else envs
+        pose = self.pose[envs] if pose is None else pose
+        lf, lr, wh = (self.body[envs, k][:, None] for k in range(3))
+        length, width = lf + lr, 2 * wh
+        per = 2 * (length + width)
+        s = self._PERIM[None, :] * per
+        # walk the perimeter: front edge, left edge, rear edge, right edge
+        bx = np.where(s < width, lf, np.where(s < width + length, lf - (s - width), np.where(s < 2 * width + length, -lr, -lr + (s - 2 * width - length))))
+        by = np.where(s < width, -wh + s, np.where(s < width + length, wh, np.where(s < 2 * width + length, wh - (s - width - length), -wh)))
+        bx = np.concatenate([bx, np.zeros_like(lf)], axis=1)  # and the drive centre
+        by = np.concatenate([by, np.zeros_like(lf)], axis=1)
+        x, y, yaw = (pose[:, k][:, None] for k in range(3))
+        c, sn = np.cos(yaw), np.sin(yaw)
+        wx, wy = x + c * bx - sn * by, y + sn * bx + c * by
+        clear = sample_edt(self.edt[envs], self.origin[envs], self.res, wx, wy).min(axis=1)
+        if self.p_on[envs].any():
+            pxy = self.people_xy()[envs]
+            dx, dy = pxy[..., 0] - x, pxy[..., 1] - y
+            rx, ry = c * dx + sn * dy, -sn * dx + c * dy
+            dp = point_rect_distance(rx, ry, lf, lr, wh) - self.p_r[envs]
+            dp = np.where(self.p_on[envs], dp, np.inf).min(axis=1)
+            clear = np.minimum(clear, dp)
+        return clear
+
+    # ----------------------------------------------------------------- motion
+
+    def limit_command(self, desired: np.ndarray, envs: np.ndarray | None = None, dt: float = DT) -> np.ndarray:
+        """Desired (v, w) -> the command the body can reach in one period from its current (v, w)."""
+        envs = np.arange(self.n) if envs is None else envs
+        return accel_limited(desired, self.vel[envs], self.limits[envs], dt)
+
+    def step(self, command: np.ndarray, dt: float = DT) -> None:
+        """Apply (v, w) commands already within the limits (see :meth:`limit_command`) for ``dt``."""
+        v, w = command[:, 0], command[:, 1]
+        yaw = self.pose[:, 2]
+        mid = yaw + 0.5 * w * dt  # midpoint heading: exact enough for 0.1 s arcs
+        self.pose[:, 0] += v * dt * np.cos(mid)
+        self.pose[:, 1] += v * dt * np.sin(mid)
+        self.pose[:, 2] = (yaw + w * dt + np.pi) % (2 * np.pi) - np.pi
+        self.vel[:] = command
+        self._move_people(dt)
+
+
+def accel_limited(desired: np.ndarray, vel: np.ndarray, limits: np.ndarray, dt: float = DT, v_min: float = 0.0) -> np.ndarray:
+    """Clip desired (v, w) (..., 2) to the speed limits and to what the accelerations reach in ``dt``."""
+    v_max, w_max, a_v, a_w = limits[..., 0], limits[..., 1], limits[..., 2], limits[..., 3]
+    v = np.clip(desired[..., 0], vel[..., 0] - a_v * dt, vel[..., 0] + a_v * dt)
+    w = np.clip(desired[..., 1], vel[..., 1] - a_w * dt, vel[..., 1] + a_w * dt)
+    return np.stack([np.clip(v, v_min, v_max), np.clip(w, -w_max, w_max)], axis=-1)
