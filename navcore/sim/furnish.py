@@ -54,7 +54,7 @@ def _aabb(x: float, y: float, d: float, w: float, yaw: float) -> _Box2:
     return _Box2(x - hx, y - hy, x + hx, y + hy)
 
 
-def _to_world(parts: list[Part], x: float, y: float, z0: float, yaw: float) -> list[Part]:
+def parts_to_world(parts: list[Part], x: float, y: float, z0: float, yaw: float) -> list[Part]:
     c, s = math.cos(yaw), math.sin(yaw)
     out = []
     for p in parts:
@@ -104,7 +104,7 @@ class _RoomFurnisher:
               color: str, material: str, size_class: str, support: int | None = None,
               dims: tuple[float, float, float] | None = None) -> SceneObject:
         d, w, h = dims or tuple(v * scale for v in spec.size)
-        parts = _to_world(spec.builder(d, w, h, COLORS[color], material), x, y, z0, yaw)
+        parts = parts_to_world(spec.builder(d, w, h, COLORS[color], material), x, y, z0, yaw)
         return SceneObject(
             instance_id=iid, category=spec.name, color=color, material=material, size_class=size_class,
             room_id=self.room.room_id, position=(round(x, 4), round(y, 4), round(z0 + h / 2, 4)),
@@ -303,11 +303,11 @@ def furnish_house(rng: np.random.Generator, scene: Scene, wall_t: float) -> list
                 f.objects.append(obj)
                 next_id += 1
         objects += f.objects
-    _relate(objects)
+    relate_objects(objects)
     return objects
 
 
-def _relate(objects: list[SceneObject]) -> None:
+def relate_objects(objects: list[SceneObject]) -> None:
     """Fill ``near``: objects in the same room whose footprints are within NEAR_GAP."""
     boxes = {o.instance_id: _aabb(o.position[0], o.position[1], o.size[0], o.size[1], o.yaw) for o in objects}
     for o in objects:

@@ -58,6 +58,15 @@ class _Builder:
         self.col.append(np.tile(np.asarray(color, np.float32) / 255.0, (n, 1)))
         self.mat.append(np.full(n, MATERIAL_IDS.get(material, MATERIAL_IDS["plastic"]), np.int16))
 
+    def add_raw(self, verts: np.ndarray, tris: np.ndarray, instance: np.ndarray, color: np.ndarray, material: str) -> None:
+        """Many triangles with per-triangle instance ids and colours (0..1)."""
+        self.v.append(np.asarray(verts, np.float64))
+        self.t.append(np.asarray(tris, np.int64) + self.nv)
+        self.nv += len(verts)
+        self.inst.append(np.asarray(instance, np.int32))
+        self.col.append(np.asarray(color, np.float32))
+        self.mat.append(np.full(len(tris), MATERIAL_IDS.get(material, MATERIAL_IDS["plastic"]), np.int16))
+
     def add_box(self, center, size, yaw: float, instance: int, color, material: str) -> None:
         cx, cy, cz = center
         sx, sy, sz = (max(float(s), 1e-3) for s in size)
@@ -146,6 +155,12 @@ def add_occupancy(b: _Builder, layer: OccupancyLayer, height: float, color) -> N
 
 def scene_soup(scene: Scene, ceiling: bool = True) -> TriangleSoup:
     b = _Builder()
+    if scene.mesh_path:  # a mesh scene renders its own mesh; objects are labels on it
+        from navcore.sim.formats.mesh import mesh_soup_parts
+
+        v, t, col, inst = mesh_soup_parts(scene)
+        b.add_raw(v, t, inst, col, "mesh")
+        return b.build()
     xmin, ymin, xmax, ymax = scene.bounds
     wall_h = max((w.height for w in scene.walls), default=2.5)
     for w in scene.walls:

@@ -78,10 +78,10 @@ def _fill_rect(blocked: np.ndarray, origin, res: float, cx: float, cy: float, sx
     pts = []
     for dx, dy in ((-sx / 2, -sy / 2), (sx / 2, -sy / 2), (sx / 2, sy / 2), (-sx / 2, sy / 2)):
         pts.append(((cx + c * dx - s * dy - origin[0]) / res - 0.5, (cy + s * dx + c * dy - origin[1]) / res - 0.5))
-    _fill_poly(blocked, pts, value)
+    fill_poly(blocked, pts, value)
 
 
-def _fill_poly(blocked: np.ndarray, pts_cells, value: bool) -> None:
+def fill_poly(blocked: np.ndarray, pts_cells, value: bool) -> None:
     """Fill cells whose centres fall inside a polygon given in cell coordinates (col, row)."""
     shift = 4
     arr = np.round(np.asarray(pts_cells, np.float64) * (1 << shift)).astype(np.int32)
@@ -98,7 +98,7 @@ def build_occupancy(scene: Scene, resolution: float = DEFAULT_RESOLUTION) -> Occ
     if scene.rooms:
         blocked = np.ones((rows, cols), bool)
         for r in scene.rooms:
-            _fill_poly(blocked, [((x - xmin) / resolution - 0.5, (y - ymin) / resolution - 0.5) for x, y in r.polygon], False)
+            fill_poly(blocked, [((x - xmin) / resolution - 0.5, (y - ymin) / resolution - 0.5) for x, y in r.polygon], False)
     else:
         blocked = np.zeros((rows, cols), bool)
     if scene.occupancy is not None:
@@ -138,7 +138,7 @@ class NavGrid:
     def __init__(self, occupancy: OccupancyGrid, radius: float, cache_size: int = 16) -> None:
         self.occupancy = occupancy
         self.radius = float(radius)
-        self.navigable = occupancy.clearance() >= self.radius
+        self.navigable = ~occupancy.blocked & (occupancy.clearance() >= self.radius)
         n, labels = cv2.connectedComponents(self.navigable.astype(np.uint8), connectivity=8)
         self.labels = labels
         sizes = np.bincount(labels.ravel(), minlength=max(n, 2))

@@ -212,7 +212,7 @@ class Renderer:
             gloss(k, 0.15, 10.0)
         k = groups.get("glass")
         if k is not None and len(k):
-            out[k] = out[k] * f32(0.55) + f32(0.45) * np.array([0.62, 0.74, 0.8], f32)
+            out[k] = out[k] * f32(0.8) + f32(0.2) * np.array([0.62, 0.74, 0.8], f32)
             gloss(k, 0.8, 60.0)
         k = groups.get("stone")
         if k is not None and len(k):
