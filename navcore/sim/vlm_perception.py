@@ -1,0 +1,322 @@
+"""What the simulated VLM reads from ground truth, before any error is added:
+visible objects per frame, their boxes and visibility, goal words, relations,
+and floor pixels with the room they lie in.
+
+Only ``navcore/sim/vlm.py`` uses this module (it holds truth).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from navcore.geometry import body_to_world, camera_to_body, pixel_rays
+from navcore.sim.scene import MATERIALS, ROOM_TYPES, SIZE_CLASSES, SceneObject
+from navcore.sim.truth import FrameTruth, GroundTruth
+from navcore.sim.vlm_presets import SYNONYMS
+from navcore.types import ContextRelation, TargetProfile
+
+# Colour words a goal may use; the scene's own colours are added per world.
+BASE_COLORS = ("red", "blue", "green", "yellow", "white", "black", "gray", "brown", "orange", "purple",
+               "pink", "beige")
+COLOR_SYNONYMS = {"grey": "gray", "navy": "blue", "cream": "beige", "tan": "beige", "golden": "yellow"}
+MATERIAL_WORDS = {"wooden": "wood", "timber": "wood", "metallic": "metal", "steel": "metal", "iron": "metal",
+                  "aluminium": "metal", "cloth": "fabric", "upholstered": "fabric", "cotton": "fabric",
+                  "marble": "stone", "granite": "stone", "porcelain": "ceramic", "glazed": "ceramic",
+                  "leathern": "leather"}
+SIZE_WORDS = {"small": "small", "little": "small", "tiny": "small", "medium": "medium", "large": "large",
+              "big": "large", "huge": "large"}
+ALL_WORDS = ("object", "objects", "everything", "all", "*", "anything")
+FLOOR_Z_TOL = 0.05  # m: back-projected points this close to z = 0 are floor
+OBJECT_FILL = 0.6  # share of an object's bounding-box silhouette its parts cover (chairs ~0.4, cabinets ~0.9)
+
+
+def canon(word: str) -> str:
+    """A category word in our canonical form: 'TV monitor' -> 'tv_monitor', 'couch' -> 'sofa'."""
+    w = " ".join(str(word).lower().replace("_", " ").replace("-", " ").split())
+    w = re.sub(r"^(the|a|an)\s+", "", w)
+    if w in SYNONYMS:
+        return SYNONYMS[w]
+    if w.endswith("s") and not w.endswith("ss") and w[:-1] in SYNONYMS:
+        return SYNONYMS[w[:-1]]
+    return w.replace(" ", "_")
+
+
+def same_category(a: str, b: str) -> bool:
+    ca, cb = canon(a), canon(b)
+    return ca == cb or ca.rstrip("s") == cb.rstrip("s")
+
+
+def label_of(category: str) -> str:
+    """How the model names a category in its answers: 'tv_monitor' -> 'tv monitor'."""
+    return category.replace("_", " ")
+
+
+# --------------------------------------------------------------------------- frames
+
+
+@dataclass
+class VisibleObject:
+    """One instance seen in a frame (or crop). The box and depth are computed on first use:
+    most calls only need pixel counts, and a mask per object costs ~0.3 ms at 640x480."""
+
+    instance_id: int
+    pixels: int
+    _ft: FrameTruth
+    _box: tuple[float, float, float, float] | None = None
+    _depth: float | None = None
+    _done: bool = False
+
+    def _measure(self) -> None:
+        mask = self._ft.instance_ids == self.instance_id
+        rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+        # x2/y2 exclusive, so a 1-pixel object has a 1x1 box
+        self._box = (float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1))
+        if self._ft.depth is not None:
+            d = self._ft.depth[mask]
+            d = d[d > 0]
+            self._depth = float(d.mean()) if d.size else None
+        self._done = True
+
+    @property
+    def box(self) -> tuple[float, float, float, float]:
+        """Tight pixel box of the visible mask."""
+        if not self._done:
+            self._measure()
+        return self._box  # type: ignore[return-value]
+
+    @property
+    def mean_depth(self) -> float | None:
+        if not self._done:
+            self._measure()
+        return self._depth
+
+
+def visible_objects(ft: FrameTruth) -> dict[int, VisibleObject]:
+    """Every instance seen in a frame (or crop), by id, with its visible pixel count."""
+    flat = ft.instance_ids.ravel()
+    if flat.size == 0:
+        return {}
+    counts = np.bincount(flat[flat > 0] if flat.min() < 0 else flat)
+    present = np.flatnonzero(counts)
+    return {int(i): VisibleObject(int(i), int(counts[i]), ft) for i in present if i > 0}
+
+
+def visible_fraction(vis: VisibleObject, obj: SceneObject, ft: FrameTruth) -> float:
+    """Visible pixels over the pixels the whole object would cover at its depth (1 = unoccluded).
+
+    An approximation: the object's silhouette is taken as its bounding-box
+    width x height times ``OBJECT_FILL``. Unknown (no depth/camera): 1.
+    """
+    if ft.camera is None or vis.mean_depth is None or vis.mean_depth <= 0:
+        return 1.0
+    intr = ft.camera.intrinsics
+    width = 0.5 * (obj.size[0] + obj.size[1])
+    expected = OBJECT_FILL * (intr.fx * width / vis.mean_depth) * (intr.fy * obj.size[2] / vis.mean_depth)
+    if expected <= 0:
+        return 1.0
+    return float(min(1.0, vis.pixels / expected))
+
+
+def dominant_instance(ft: FrameTruth, box: tuple[float, float, float, float] | None = None,
+                      central: float = 0.6) -> int | None:
+    """The instance covering most of the central part of a box (default: the whole image)."""
+    ids = ft.instance_ids
+    h, w = ids.shape
+    x1, y1, x2, y2 = box if box is not None else (0.0, 0.0, float(w), float(h))
+    cx, cy, hw, hh = (x1 + x2) / 2, (y1 + y2) / 2, (x2 - x1) * central / 2, (y2 - y1) * central / 2
+    u1, u2 = int(max(0, math.floor(cx - hw))), int(min(w, math.ceil(cx + hw)))
+    v1, v2 = int(max(0, math.floor(cy - hh))), int(min(h, math.ceil(cy + hh)))
+    patch = ids[v1:max(v2, v1 + 1), u1:max(u2, u1 + 1)].ravel()
+    patch = patch[patch > 0]
+    if patch.size == 0:
+        return None
+    return int(np.bincount(patch).argmax())
+
+
+# --------------------------------------------------------------------------- goal text
+
+
+@dataclass
+class Vocabulary:
+    categories: tuple[str, ...]
+    colors: tuple[str, ...]
+    materials: tuple[str, ...]
+
+    @classmethod
+    def of(cls, truth: GroundTruth) -> Vocabulary:
+        objs = truth.objects
+        cats = sorted({o.category for o in objs} | set(SYNONYMS.values()))
+        colors = tuple(dict.fromkeys(BASE_COLORS + tuple(sorted({o.color for o in objs if o.color}))))
+        materials = tuple(dict.fromkeys(MATERIALS + tuple(sorted({o.material for o in objs if o.material}))))
+        return cls(tuple(cats), colors, materials)
+
+
+_RELATION_SPLIT = re.compile(r"\s+(next to|close to|near|beside|on top of|on|under|underneath|below|in|inside)\s+")
+_REL_CANON = {"next to": "next to", "close to": "next to", "near": "next to", "beside": "next to",
+              "on top of": "on", "on": "on", "under": "under", "underneath": "under", "below": "under",
+              "in": "in", "inside": "in"}
+_LEAD = re.compile(r"^(please\s+)?(find|go to|navigate to|look for|search for|locate|get to)\s+", re.I)
+
+
+def room_word(phrase: str) -> str | None:
+    w = canon(phrase)
+    return w if w in ROOM_TYPES else None
+
+
+def parse_text_goal(text: str, vocab: Vocabulary) -> TargetProfile:
+    """Our generated text goals ("the blue fabric sofa next to the plant in the living room")
+    -> profile, read the way a competent model would; open-vocabulary heads kept as said."""
+    t = _LEAD.sub("", " ".join(text.lower().replace(",", " ").replace(".", " ").split()))
+    pieces = _RELATION_SPLIT.split(" " + t + " ")
+    head = pieces[0].strip()
+    rels = [(pieces[i], pieces[i + 1].strip()) for i in range(1, len(pieces) - 1, 2)]
+    words = re.sub(r"^(the|a|an)\s+", "", head).split()
+    attributes: dict[str, str] = {}
+    rest = []
+    for wd in words:
+        c = COLOR_SYNONYMS.get(wd, wd)
+        if c in vocab.colors and "color" not in attributes:
+            attributes["color"] = c
+        elif MATERIAL_WORDS.get(wd, wd) in vocab.materials and "material" not in attributes:
+            attributes["material"] = MATERIAL_WORDS.get(wd, wd)
+        elif wd in SIZE_WORDS and "size" not in attributes:
+            attributes["size"] = SIZE_WORDS[wd]
+        else:
+            rest.append(wd)
+    core = _category_of(rest, vocab) or (canon(" ".join(rest)) if rest else "object")
+    context: list[ContextRelation] = []
+    room = None
+    for rel, phrase in rels:
+        r = _REL_CANON[rel]
+        if r == "in" and room_word(phrase):
+            room = room_word(phrase)
+        elif phrase:
+            obj_words = re.sub(r"^(the|a|an)\s+", "", phrase).split()
+            context.append(ContextRelation(r, _category_of(obj_words, vocab) or canon(phrase)))
+    return TargetProfile(core=core, attributes=attributes, context=context, room=room, description=text)
+
+
+def _category_of(words: list[str], vocab: Vocabulary) -> str | None:
+    """The longest known category at the end of a phrase ('dark wooden dining table' -> dining_table)."""
+    known = set(vocab.categories)
+    for start in range(len(words)):
+        c = canon(" ".join(words[start:]))
+        if c in known:
+            return c
+    return None
+
+
+def wrong_value(kind: str, true_value: str, vocab: Vocabulary, rng: np.random.Generator) -> str:
+    pool = {"color": vocab.colors, "material": vocab.materials, "size": SIZE_CLASSES}.get(kind, ())
+    choices = [v for v in pool if v != true_value]
+    return str(rng.choice(choices)) if choices else true_value
+
+
+def object_attributes(obj: SceneObject) -> dict[str, str]:
+    return {"color": obj.color, "material": obj.material, "size": obj.size_class}
+
+
+# --------------------------------------------------------------------------- relations
+
+
+def _top(o: SceneObject) -> float:
+    return o.position[2] + o.size[2] / 2
+
+
+def _bottom(o: SceneObject) -> float:
+    return o.position[2] - o.size[2] / 2
+
+
+def _xy_overlap(a: SceneObject, b: SceneObject) -> bool:
+    return (abs(a.position[0] - b.position[0]) < (max(a.size[:2]) + max(b.size[:2])) / 2
+            and abs(a.position[1] - b.position[1]) < (max(a.size[:2]) + max(b.size[:2])) / 2)
+
+
+def pair_relations(a: SceneObject, b: SceneObject) -> list[str]:
+    """True relations "a <rel> b" from the object table and geometry."""
+    rels = []
+    if a.support == b.instance_id:
+        rels.append("on")
+    elif _bottom(b) >= _top(a) - 0.05 and _xy_overlap(a, b) and b.support != a.instance_id:
+        rels.append("under")
+    if b.instance_id in a.near or a.instance_id in b.near:
+        rels.append("next to")
+    inside = all(abs(a.position[i] - b.position[i]) + a.size[i] / 2 <= b.size[i] / 2 + 1e-6 for i in range(3))
+    if inside and a.support != b.instance_id:
+        rels.append("in")
+    return rels
+
+
+def relation_holds(truth: GroundTruth, obj: SceneObject, rel: ContextRelation) -> bool:
+    """Does "obj <relation> <some object of rel.object's category / room>" hold in truth?"""
+    if rel.relation == "in" and room_word(rel.object):
+        return truth.room_type(obj.room_id) == room_word(rel.object)
+    for other in truth.objects:
+        if other.instance_id != obj.instance_id and same_category(other.category, rel.object):
+            found = pair_relations(obj, other)
+            if rel.relation in found or (rel.relation == "in" and "on" in found):
+                return True
+    return False
+
+
+# --------------------------------------------------------------------------- floor
+
+
+@dataclass
+class FloorSample:
+    us: np.ndarray
+    vs: np.ndarray
+    xy: np.ndarray  # (N, 2) world
+    distance: np.ndarray  # (N,) m from the camera
+    room_ids: list[str | None]
+
+
+def floor_samples(ft: FrameTruth, truth: GroundTruth, stride: int = 12) -> FloorSample | None:
+    """Visible floor pixels on a grid, away from obstacles and the image border, with their rooms."""
+    if ft.pose is None or ft.camera is None or ft.depth is None or ft.offset != (0, 0):
+        return None
+    ids, depth = ft.instance_ids, ft.depth
+    h, w = ids.shape
+    vs, us = np.mgrid[stride // 2:h:stride, stride // 2:w:stride]
+    d = depth[vs, us]
+    ok = (ids[vs, us] == 0) & (d > 0)
+    # "safe": the grid neighbours are floor-coloured background too (a cheap erosion)
+    pad = np.pad(ok, 1, constant_values=False)
+    ok = ok & pad[:-2, 1:-1] & pad[2:, 1:-1] & pad[1:-1, :-2] & pad[1:-1, 2:]
+    if not ok.any():
+        return None
+    us, vs, d = us[ok], vs[ok], d[ok]
+    pts = pixel_rays(ft.camera.intrinsics, us.astype(np.float64), vs.astype(np.float64)) * d[:, None]
+    world = body_to_world(camera_to_body(pts, ft.camera), ft.pose)
+    floor = np.abs(world[:, 2]) < FLOOR_Z_TOL
+    if not floor.any():
+        return None
+    xy = world[floor, :2]
+    dist = np.hypot(xy[:, 0] - ft.pose.x, xy[:, 1] - ft.pose.y)
+    return FloorSample(us[floor].astype(np.float64), vs[floor].astype(np.float64), xy, dist, rooms_at(truth, xy))
+
+
+def rooms_at(truth: GroundTruth, xy: np.ndarray) -> list[str | None]:
+    """Room id at each point (vectorised even-odd test per room polygon)."""
+    out: list[str | None] = [None] * len(xy)
+    x, y = xy[:, 0], xy[:, 1]
+    unassigned = np.ones(len(xy), bool)
+    for room in truth.scene.rooms:
+        pts = np.asarray(room.polygon, dtype=np.float64)
+        inside = np.zeros(len(xy), bool)
+        x1, y1 = pts[:, 0], pts[:, 1]
+        x2, y2 = np.roll(x1, -1), np.roll(y1, -1)
+        for i in range(len(pts)):
+            crosses = (y1[i] > y) != (y2[i] > y)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xi = x1[i] + (y - y1[i]) * (x2[i] - x1[i]) / (y2[i] - y1[i])
+            inside ^= crosses & (x < xi)
+        hit = inside & unassigned
+        for k in np.nonzero(hit)[0]:
+            out[k] = room.room_id
+        unassigned &= ~hit
+    return out
