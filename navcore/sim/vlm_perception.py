@@ -31,6 +31,9 @@ SIZE_WORDS = {"small": "small", "little": "small", "tiny": "small", "medium": "m
               "big": "large", "huge": "large"}
 ALL_WORDS = ("object", "objects", "everything", "all", "*", "anything")
 FLOOR_Z_TOL = 0.05  # m: back-projected points this close to z = 0 are floor
+# "Safe" floor keeps this far from furniture footprints and walls: the Habitat
+# body's 0.18 m radius plus a margin. The model does not know the body either.
+FLOOR_CLEARANCE_M = 0.35
 OBJECT_FILL = 0.6  # share of an object's bounding-box silhouette its parts cover (chairs ~0.4, cabinets ~0.9)
 
 
@@ -295,9 +298,36 @@ def floor_samples(ft: FrameTruth, truth: GroundTruth, stride: int = 12) -> Floor
     floor = np.abs(world[:, 2]) < FLOOR_Z_TOL
     if not floor.any():
         return None
-    xy = world[floor, :2]
+    safe = floor.copy()
+    safe[floor] = clearance(truth, world[floor, :2]) > FLOOR_CLEARANCE_M
+    if not safe.any():
+        return None
+    xy = world[safe, :2]
     dist = np.hypot(xy[:, 0] - ft.pose.x, xy[:, 1] - ft.pose.y)
-    return FloorSample(us[floor].astype(np.float64), vs[floor].astype(np.float64), xy, dist, rooms_at(truth, xy))
+    return FloorSample(us[safe].astype(np.float64), vs[safe].astype(np.float64), xy, dist, rooms_at(truth, xy))
+
+
+def clearance(truth: GroundTruth, xy: np.ndarray) -> np.ndarray:
+    """Distance (m) from each point to the nearest floor-standing object footprint or wall."""
+    best = np.full(len(xy), np.inf)
+    x, y = xy[:, 0], xy[:, 1]
+    for o in truth.objects:
+        if o.position[2] - o.size[2] / 2 > 1.0 or o.size[2] < 0.05:
+            continue  # wall-mounted things and rugs do not block the floor
+        c, s = math.cos(o.yaw), math.sin(o.yaw)
+        dx, dy = x - o.position[0], y - o.position[1]
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        d = np.hypot(np.maximum(np.abs(lx) - o.size[0] / 2, 0.0), np.maximum(np.abs(ly) - o.size[1] / 2, 0.0))
+        np.minimum(best, d, out=best)
+    for wall in truth.scene.walls:
+        ax, ay = wall.a
+        bx, by = wall.b
+        vx, vy = bx - ax, by - ay
+        L2 = vx * vx + vy * vy
+        t = np.clip(((x - ax) * vx + (y - ay) * vy) / L2, 0.0, 1.0) if L2 > 0 else np.zeros_like(x)
+        d = np.hypot(x - (ax + t * vx), y - (ay + t * vy)) - wall.thickness / 2
+        np.minimum(best, d, out=best)
+    return best
 
 
 def rooms_at(truth: GroundTruth, xy: np.ndarray) -> list[str | None]:
