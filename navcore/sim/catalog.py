@@ -121,7 +121,7 @@ def build_cabinet(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
     n = max(1, int(h / 0.3))
     for i in range(1, n):
         z = 0.06 + i * (h - 0.06) / n
-        parts.append(_on_floor(d / 2, 0.0, 0.01, w - 0.04, z - 0.01, z + 0.01, _DARK, "metal"))
+        parts.append(_on_floor(d / 2 - 0.005, 0.0, 0.01, w - 0.04, z - 0.01, z + 0.01, _DARK, "metal"))
     return parts
 
 
@@ -156,7 +156,7 @@ def build_toilet(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
 def build_tv(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
     """A screen on a foot; the frame carries the colour, the panel is dark."""
     return [
-        _on_floor(-0.02, 0.0, d, w * 0.3, 0.0, 0.03, c, m),
+        _on_floor(0.0, 0.0, d, w * 0.3, 0.0, 0.03, c, m),
         _on_floor(-0.02, 0.0, 0.04, 0.06, 0.03, 0.12, c, m),
         _on_floor(0.0, 0.0, 0.05, w, 0.1, h, c, m),
         _on_floor(0.03, 0.0, 0.01, w - 0.04, 0.12, h - 0.02, _SCREEN, "glass"),
@@ -184,23 +184,24 @@ def build_lamp(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
 
 def build_block(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
     """A solid object with a darker accent band (appliances, boxes, books)."""
-    return [_on_floor(0.0, 0.0, d, w, 0.0, h, c, m), _on_floor(d / 2, 0.0, 0.01, w * 0.8, h * 0.55, h * 0.6, _DARK, "metal")]
+    return [_on_floor(0.0, 0.0, d, w, 0.0, h, c, m), _on_floor(d / 2 - 0.005, 0.0, 0.01, w * 0.8, h * 0.55, h * 0.6, _DARK, "metal")]
 
 
 def build_appliance(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
     """Fridges, ovens, washing machines, microwaves: a body with a dark window or door seam."""
     return [
         _on_floor(0.0, 0.0, d, w, 0.0, h, c, m),
-        _on_floor(d / 2, 0.0, 0.01, w * 0.7, h * 0.25, h * 0.6, _SCREEN, "glass"),
-        _on_floor(d / 2 + 0.01, w * 0.38, 0.02, 0.03, h * 0.3, h * 0.7, _STEEL, "metal"),
+        _on_floor(d / 2 - 0.005, 0.0, 0.01, w * 0.7, h * 0.25, h * 0.6, _SCREEN, "glass"),
+        _on_floor(d / 2 - 0.01, w * 0.38, 0.02, 0.03, h * 0.3, h * 0.7, _STEEL, "metal"),
     ]
 
 
 def build_sink(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
+    """A vanity cabinet, the basin on top (carrying the colour), a faucet at the back."""
     return [
-        _on_floor(0.0, 0.0, d * 0.9, w * 0.9, 0.0, h - 0.15, _LINEN if m == "ceramic" else (150, 120, 90), "wood"),
-        _on_floor(0.0, 0.0, d, w, h - 0.15, h, c, m),
-        _on_floor(-d / 2 + 0.05, 0.0, 0.05, 0.05, h, h + 0.25, _STEEL, "metal"),
+        _on_floor(0.0, 0.0, d * 0.9, w * 0.9, 0.0, h - 0.4, _LINEN if m == "ceramic" else (150, 120, 90), "wood"),
+        _on_floor(0.0, 0.0, d, w, h - 0.4, h - 0.25, c, m),
+        _on_floor(-d / 2 + 0.05, 0.0, 0.05, 0.05, h - 0.25, h, _STEEL, "metal"),
     ]
 
 
@@ -216,7 +217,7 @@ def build_bathtub(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
 
 def build_flat(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
     """Wall-mounted or flat things: one thin slab and a frame."""
-    return [_on_floor(0.0, 0.0, d, w, 0.0, h, c, m), _on_floor(d / 2, 0.0, 0.005, w * 0.85, h * 0.08, h * 0.92, tuple(min(255, int(v * 1.15) + 10) for v in c), m)]
+    return [_on_floor(0.0, 0.0, d, w, 0.0, h, c, m), _on_floor(d / 2 - 0.0025, 0.0, 0.005, w * 0.85, h * 0.08, h * 0.92, tuple(min(255, int(v * 1.15) + 10) for v in c), m)]
 
 
 def build_pole(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
@@ -237,14 +238,16 @@ def build_laptop(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
 
 
 def build_rug(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
-    return [_on_floor(0.0, 0.0, d, w, 0.0, h, c, m), _on_floor(0.0, 0.0, d * 0.7, w * 0.7, 0.0, h + 0.002, tuple(int(v * 0.75) for v in c), m)]
+    return [_on_floor(0.0, 0.0, d, w, 0.0, h - 0.002, c, m), _on_floor(0.0, 0.0, d * 0.7, w * 0.7, 0.0, h, tuple(int(v * 0.75) for v in c), m)]
 
 
 def build_piano(d: float, w: float, h: float, c: RGB, m: str) -> list[Part]:
+    """An upright piano: the case at the back, the keyboard shelf in front of it."""
+    case_d = d * 0.6
     return [
-        _on_floor(0.0, 0.0, d, w, 0.0, h, c, m),
-        _on_floor(d / 2 + 0.12, 0.0, 0.25, w * 0.9, 0.7, 0.76, _LINEN, "plastic"),
-        _on_floor(d / 2 + 0.12, 0.0, 0.25, w * 0.9, 0.0, 0.7, c, m),
+        _on_floor(-d / 2 + case_d / 2, 0.0, case_d, w, 0.0, h, c, m),
+        _on_floor(d / 2 - (d - case_d) / 2, 0.0, d - case_d, w * 0.9, 0.7, 0.76, _LINEN, "plastic"),
+        _on_floor(d / 2 - (d - case_d) / 2, 0.0, d - case_d, w * 0.9, 0.55, 0.7, c, m),
     ]
 
 
@@ -293,7 +296,7 @@ _SPECS = [
     CategorySpec("refrigerator", (0.7, 0.7, 1.8), build_appliance, "wall", ("white", "gray", "black", "red"), ("metal", "plastic")),
     CategorySpec("oven", (0.6, 0.6, 0.9), build_appliance, "wall", _APPL, ("metal",)),
     CategorySpec("washing_machine", (0.6, 0.6, 0.85), build_appliance, "wall", _APPL, ("metal", "plastic")),
-    CategorySpec("sink", (0.5, 0.6, 0.88), build_sink, "wall", ("white", "gray", "black"), ("ceramic", "metal", "stone")),
+    CategorySpec("sink", (0.5, 0.6, 1.1), build_sink, "wall", ("white", "gray", "black"), ("ceramic", "metal", "stone")),
     CategorySpec("bathtub", (0.75, 1.7, 0.58), build_bathtub, "wall", ("white", "beige"), ("ceramic",)),
     CategorySpec("piano", (0.6, 1.5, 1.2), build_piano, "wall", ("black", "brown", "white"), ("wood",)),
     CategorySpec("trash_can", (0.3, 0.3, 0.5), build_block, "corner", ("gray", "black", "white", "blue", "green"), ("metal", "plastic")),

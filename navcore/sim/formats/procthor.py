@@ -57,8 +57,17 @@ def _snake(name: str) -> str:
 
 
 def category_of(asset_id: str) -> str:
-    prefix = asset_id.split("_")[0]
-    return ASSET_CATEGORIES.get(prefix, _snake(prefix))
+    """'Sofa_208_1' -> 'sofa', 'Dining_Table_9_1' -> 'dining_table', 'Houseplant_12' -> 'plant'."""
+    words = []
+    for token in asset_id.split("_"):
+        if not token or token[0].isdigit():
+            break
+        words.append(token)
+    key = "".join(w[:1].upper() + w[1:] for w in words) or asset_id
+    for prefix, category in ASSET_CATEGORIES.items():
+        if prefix.lower() == key.lower():
+            return category
+    return _snake(key)
 
 
 def _pick(options: tuple[str, ...], key: str) -> str:
