@@ -7,6 +7,7 @@ Prints the latency and the parsed answer, or one line saying why it failed
 from __future__ import annotations
 
 import json
+import logging
 import math
 from pathlib import Path
 
@@ -72,6 +73,8 @@ def check(
     from navcore.types import TargetProfile
     from navcore.vlm.factory import make_vlm
 
+    # the failure is reported below as one line; the library's warning would repeat it
+    logging.getLogger("navcore.vlm").setLevel(logging.ERROR)
     b = backend.strip().lower()
     if b not in ("ollama", "openai"):
         fail(f"unknown backend {backend!r}: use ollama or openai")

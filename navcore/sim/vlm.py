@@ -236,12 +236,13 @@ class SimulatedVLM:
                 obj = self.truth.object(iid)
                 if obj is None:
                     continue
-                p = self._visibility(vis, obj, ft, h * w)
-                if p <= 0 or self._rng.random() >= p:
-                    continue
+                # the label first: only objects reported under a queried name need a mask
                 said = self._confuse(obj.category)
                 label = label_of(said) if everything else next((q for q in wanted if same_category(q, said)), None)
                 if label is None:
+                    continue
+                p = self._visibility(vis, obj, ft, h * w)
+                if p <= 0 or self._rng.random() >= p:
                     continue
                 box = self._jitter(vis.box, w, h)
                 if box is None:
@@ -372,10 +373,10 @@ class SimulatedVLM:
             return point, self._record(prompt, answer, 1, h * w)
 
     def room_scores(self, category: str, room_ids: list[str | None]) -> np.ndarray:
-        """Prior score of each floor sample's room, with a bonus for doorways into unvisited rooms."""
+        """Prior score of each floor sample's room (from ``ROOM_PRIOR``)."""
         prior = ROOM_PRIOR.get(canon(category), {})
-        types = [self.truth.room_type(r) for r in room_ids]
-        return np.array([prior.get(t, PRIOR_UNKNOWN_ROOM) if t else PRIOR_UNKNOWN_ROOM for t in types])
+        by_room = {r: prior.get(self.truth.room_type(r) or "", PRIOR_UNKNOWN_ROOM) for r in set(room_ids)}
+        return np.array([by_room[r] for r in room_ids], dtype=np.float64)
 
     def _choose_waypoint(self, ft: FrameTruth, profile: TargetProfile) -> tuple[float, float] | None:
         c = self.config

@@ -311,9 +311,12 @@ def clearance(truth: GroundTruth, xy: np.ndarray) -> np.ndarray:
     """Distance (m) from each point to the nearest floor-standing object footprint or wall."""
     best = np.full(len(xy), np.inf)
     x, y = xy[:, 0], xy[:, 1]
+    lo, hi = xy.min(axis=0) - 3.0, xy.max(axis=0) + 3.0  # objects far from every sample cannot matter
     for o in truth.objects:
         if o.position[2] - o.size[2] / 2 > 1.0 or o.size[2] < 0.05:
             continue  # wall-mounted things and rugs do not block the floor
+        if not (lo[0] <= o.position[0] <= hi[0] and lo[1] <= o.position[1] <= hi[1]):
+            continue
         c, s = math.cos(o.yaw), math.sin(o.yaw)
         dx, dy = x - o.position[0], y - o.position[1]
         lx, ly = c * dx + s * dy, -s * dx + c * dy
@@ -322,6 +325,8 @@ def clearance(truth: GroundTruth, xy: np.ndarray) -> np.ndarray:
     for wall in truth.scene.walls:
         ax, ay = wall.a
         bx, by = wall.b
+        if max(ax, bx) < lo[0] or min(ax, bx) > hi[0] or max(ay, by) < lo[1] or min(ay, by) > hi[1]:
+            continue
         vx, vy = bx - ax, by - ay
         L2 = vx * vx + vy * vy
         t = np.clip(((x - ax) * vx + (y - ay) * vy) / L2, 0.0, 1.0) if L2 > 0 else np.zeros_like(x)

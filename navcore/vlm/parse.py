@@ -20,6 +20,7 @@ safe result. A well-formed empty answer (``[]``) is not an error.
 from __future__ import annotations
 
 import json
+import math
 import re
 from typing import Any
 
@@ -116,19 +117,26 @@ def _salvage_objects(text: str) -> list[dict[str, Any]]:
 
 
 def _number(v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-        raise ParseError(f"not a number: {v!r}")
-    try:
+    t = type(v)
+    if t is int or t is float:  # the common case, kept cheap: 4-5 of these per box
         f = float(v)
-    except ValueError:
-        raise ParseError(f"not a number: {v!r}") from None
-    if f != f or f in (float("inf"), float("-inf")):
+    elif t is str:
+        try:
+            f = float(v)
+        except ValueError:
+            raise ParseError(f"not a number: {v!r}") from None
+    else:
+        raise ParseError(f"not a number: {v!r}")
+    if not math.isfinite(f):
         raise ParseError(f"not a finite number: {v!r}")
     return f
 
 
 def _is_unit(raw_values: list[Any]) -> bool:
-    return bool(raw_values) and all(isinstance(v, float) and 0.0 <= v <= 1.0 for v in raw_values)
+    for v in raw_values:
+        if type(v) is not float or v < 0.0 or v > 1.0:
+            return False
+    return bool(raw_values)
 
 
 def _scale(coords: str, width: int, height: int, model_size: tuple[int, int] | None) -> tuple[float, float]:
@@ -187,16 +195,19 @@ def _to_detections(raw: list[tuple[str, list[Any], float]], coords: str, width: 
     if _is_unit([v for _, box, _ in raw for v in box]):
         coords = "unit"
     sx, sy = _scale(coords, width, height, model_size)
+    fw, fh = float(width), float(height)
     out = []
     for label, box, score in raw:
         try:
-            x1, y1, x2, y2 = (_number(v) for v in box)
+            a, b, c, d = _number(box[0]), _number(box[1]), _number(box[2]), _number(box[3])
         except ParseError:
             continue  # one bad box does not spoil the others
-        x1, x2 = sorted((x1 * sx, x2 * sx))
-        y1, y2 = sorted((y1 * sy, y2 * sy))
-        x1, x2 = min(max(x1, 0.0), float(width)), min(max(x2, 0.0), float(width))
-        y1, y2 = min(max(y1, 0.0), float(height)), min(max(y2, 0.0), float(height))
+        x1, x2 = (a * sx, c * sx) if a <= c else (c * sx, a * sx)
+        y1, y2 = (b * sy, d * sy) if b <= d else (d * sy, b * sy)
+        x1 = 0.0 if x1 < 0.0 else (fw if x1 > fw else x1)
+        x2 = 0.0 if x2 < 0.0 else (fw if x2 > fw else x2)
+        y1 = 0.0 if y1 < 0.0 else (fh if y1 > fh else y1)
+        y2 = 0.0 if y2 < 0.0 else (fh if y2 > fh else y2)
         if x2 - x1 <= 0.0 or y2 - y1 <= 0.0:
             continue  # entirely outside the image, or degenerate
         out.append(Detection((x1, y1, x2, y2), label, score))
@@ -222,7 +233,7 @@ def parse_detections(
     if width <= 0 or height <= 0:
         raise ValueError(f"image size must be positive, got {width}x{height}")
     raw: list[tuple[str, list[Any], float]] = []
-    tokens = list(_BOX_TOKENS.finditer(text or ""))
+    tokens = list(_BOX_TOKENS.finditer(text)) if text and "<|box_start|>" in text else []
     if tokens:
         for m in tokens:
             box = [int(float(m.group(k))) for k in ("x1", "y1", "x2", "y2")]
@@ -239,11 +250,14 @@ def parse_detections(
         box = _entry_box(e)
         if box is None:
             continue
-        score = e.get("score", e.get("confidence", 1.0))
-        try:
-            score = min(max(_number(score), 0.0), 1.0)
-        except ParseError:
+        score = e.get("score", e.get("confidence"))
+        if score is None:
             score = 1.0
+        else:
+            try:
+                score = min(max(_number(score), 0.0), 1.0)
+            except ParseError:
+                score = 1.0
         raw.append((_entry_label(e), box, score))
     if entries and not raw:
         raise ParseError("answer lists objects but none has a box")
