@@ -442,3 +442,57 @@ def test_base_url_and_factory_errors():
         make_vlm("openai", timeout_s=0)
     vlm = make_vlm("ollama", url="http://127.0.0.1:1", model="qwen2.5vl:7b")
     assert vlm.name == "ollama" and vlm.coords == "pixels"
+
+
+# --------------------------------------------------------------------------- sim vs real
+
+
+def test_cerebrum_cannot_tell_the_simulated_vlm_from_ollama(ollama_server):
+    """The simulated VLM's answers, served by a fake Ollama, parse to the same results."""
+    from test_vlm_sim import SCENE_BOXES, frame, make_truth
+
+    from navcore.sim.vlm import SimulatedVLM
+
+    truth = make_truth()
+    img = frame(truth, SCENE_BOXES, depth={k: 3.0 for k in SCENE_BOXES})
+    sim = SimulatedVLM(truth, "default", seed=3)
+    real = OllamaVLM(settings(ollama_server.url))
+    profile = TargetProfile("chair", {"color": "red"})
+    calls = [
+        ("detect", (img, profile)),
+        ("verify_scene", (img, profile)),
+        ("verify_instance", (img[200:400, 60:160], profile)),
+        ("propose_waypoint", (img, TargetProfile("bed"))),
+        ("parse_goal", (Goal("text", text="the red wood chair next to the dining table in the kitchen"),)),
+    ]
+    for _ in range(5):
+        for name, args in calls:
+            got_sim, call_sim = getattr(sim, name)(*args)
+            ollama_server.script = [("ok", call_sim.raw_text)]
+            got_real, call_real = getattr(real, name)(*args)
+            assert call_sim.ok and call_real.ok, (name, call_real.error)
+            assert (call_sim.prompt_id, call_sim.prompt_version) == (call_real.prompt_id, call_real.prompt_version)
+            assert type(got_sim) is type(got_real), name
+            if name == "detect":
+                assert [d.label for d in got_sim] == [d.label for d in got_real]
+                for a, b in zip(got_sim, got_real, strict=True):
+                    assert a.box == pytest.approx(b.box, abs=0.6) and a.score == b.score
+            elif name == "propose_waypoint":
+                assert (got_sim is None) == (got_real is None)
+                assert got_sim is None or got_sim == pytest.approx(got_real, abs=0.6)
+            elif name == "parse_goal":
+                assert (got_sim.core, got_sim.attributes, got_sim.context, got_sim.room) == (
+                    got_real.core, got_real.attributes, got_real.context, got_real.room)
+            else:
+                assert (got_sim.answer, got_sim.reason, got_sim.confidence) == (
+                    got_real.answer, got_real.reason, got_real.confidence)
+
+
+def test_a_failing_server_is_logged_once(ollama_server, caplog):
+    ollama_server.script = [("status", 500, {"error": "out of memory"})]
+    vlm = OllamaVLM(settings(ollama_server.url, max_retries=0, breaker_failures=10))
+    with caplog.at_level("WARNING", logger="navcore.vlm"):
+        for _ in range(4):
+            assert vlm.verify_scene(image(64, 64), CHAIR)[1].error
+    records = [r for r in caplog.records if r.name == "navcore.vlm"]
+    assert len(records) == 1 and "out of memory" in records[0].getMessage()

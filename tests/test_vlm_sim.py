@@ -410,3 +410,13 @@ def test_unknown_images_fail_softly(truth):
     p, call = vlm.parse_goal(Goal("image", image=stranger))
     assert p.core == "object" and not call.ok
     assert vlm.propose_waypoint(stranger, TargetProfile("chair"))[0] is None
+
+
+def test_real_time_sleeps_the_modelled_latency(truth):
+    img = frame(truth, SCENE_BOXES)
+    config = dataclasses.replace(DEFAULT, latency_base_s=0.15, latency_max_s=0.15)
+    vlm = make_vlm("sim", truth=truth, preset=config, seed=0, real_time=True)
+    t0 = time.perf_counter()
+    _, call = vlm.verify_scene(img, TargetProfile("chair"))
+    assert call.latency_s == pytest.approx(0.15) and time.perf_counter() - t0 >= 0.15
+    assert vlm.model == "sim:custom"
