@@ -229,9 +229,9 @@ class LiveScene:
         xmin, ymin, xmax, ymax = scene.bounds
         cx, cy, span = (xmin + xmax) / 2, (ymin + ymax) / 2, max(xmax - xmin, ymax - ymin)
         for client in self.server.get_clients().values():
-            client.camera.position = (cx, cy - 0.8 * span, 1.1 * span)
+            client.camera.position = (cx, cy - 0.55 * span, 0.85 * span)
             client.camera.look_at = (cx, cy, 0.0)
-        self.server.initial_camera.position = (cx, cy - 0.8 * span, 1.1 * span)
+        self.server.initial_camera.position = (cx, cy - 0.55 * span, 0.85 * span)
         self.server.initial_camera.look_at = (cx, cy, 0.0)
 
     def _draw_event(self, ev: Event, blob: BlobLoader) -> None:
@@ -315,6 +315,8 @@ class LiveScene:
         text = f"VLM waypoint {'accepted' if d.get('accepted') else 'rejected'}"
         label = sc.add_label(f"/waypoints/w{i}_{len(self._waypoints)}_label", text, position=(d["x"], d["y"], 0.5),
                              anchor="bottom-center")
+        for _m, old in self._waypoints:
+            old.visible = False  # only the newest waypoint keeps its label: old ones clutter the view
         self._waypoints.append((marker, label))
         while len(self._waypoints) > self.cfg.waypoint_keep:
             m, lab = self._waypoints.pop(0)
@@ -342,7 +344,7 @@ class LiveScene:
                 sphere = sc.add_icosphere(f"/graph/{safe}", radius=self.cfg.node_radius, color=color, position=pos,
                                           visible=self._graph_visible)
                 label = sc.add_label(f"/graph/{safe}_label", text, position=(pos[0], pos[1], pos[2] + 0.15),
-                                     anchor="bottom-center", visible=self._graph_visible)
+                                     anchor="bottom-center", visible=self._graph_visible, font_screen_scale=0.75)
                 self._nodes[nid] = (sphere, label)
         for lab in self._edge_labels:
             lab.remove()

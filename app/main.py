@@ -45,7 +45,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             store,
             RunnerConfig(source=app.state.source, realtime=settings.realtime, scripted_step_s=settings.scripted_step_s,
                          vlm=settings.vlm, vlm_preset=settings.vlm_preset, vlm_model=settings.vlm_model,
-                         vlm_url=settings.vlm_url),
+                         vlm_url=settings.vlm_url, vlm_api_key=settings.vlm_api_key),
             observers=[live.live] if live else [],
         )
         app.state.store, app.state.runner, app.state.live = store, runner, live

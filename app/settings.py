@@ -38,7 +38,8 @@ class Settings(BaseSettings):
     vlm: Literal["sim", "ollama", "openai"] = "sim"
     vlm_preset: str = "default"
     vlm_model: str | None = None
-    vlm_url: str | None = None
+    vlm_url: str | None = None  # unset: the backend's default (Ollama on localhost:11434, ...)
+    vlm_api_key: str | None = None  # for OpenAI-compatible servers that want one
     # 500 steps: the paper's (and Habitat's) ObjectNav step limit.
     max_steps: int = Field(500, ge=1, le=5000)
     # Operators watch missions in real time (VLM latency is waited for, the

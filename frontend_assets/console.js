@@ -130,7 +130,7 @@ async function init() {
   if (h) {
     const vlms = h.vlm.startsWith("sim:") ? ["sim:default", "sim:perfect", "sim:hard"] : [h.vlm];
     $("vlm").replaceChildren(...vlms.map((v) => el("option", { value: v, text: v, selected: v === h.vlm })));
-    $("robot").value = h.robot; $("planner").value = h.planner;
+    $("robot").value = h.robot; $("planner").value = h.planner; $("max-steps").value = h.max_steps;
     if (h.viser_port) $("viser").src = viserUrl(h.viser_port);
     else $("viser").replaceWith(el("div", { class: "msg", text: "The 3-D scene is off on this server." }));
     if (h.running) follow(await api(`/missions/${h.running}`));

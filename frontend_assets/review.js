@@ -57,6 +57,7 @@ function goTo(seq) {
   $("pos").textContent = `event ${seq} / ${slider.max} · t = ${fmt(st.t, 1)} s`;
   renderMetrics($("r-metrics"), st.m);
   if (st.frame) showCamera($("camera"), missionId, st.frame, st.det);
+  else $("camera").replaceChildren(el("div", { class: "empty", text: "no camera frame recorded yet at this point" }));
   document.querySelectorAll("#log li.active").forEach((li) => li.classList.remove("active"));
   let last = null;
   document.querySelectorAll("#log li").forEach((li) => { if (Number(li.dataset.seq) <= seq) last = li; });

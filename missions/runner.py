@@ -52,6 +52,7 @@ class RunnerConfig:
     vlm_preset: str = "default"
     vlm_model: str | None = None
     vlm_url: str | None = None
+    vlm_api_key: str | None = None
     robot_name: str = "robot-1"
 
 
@@ -252,9 +253,13 @@ class MissionRunner:
             return
         cur = _Current(mid, control, started=time.time())
 
+        last_status: list[str] = [""]
+
         def track(ev: Event, _blobs: Mapping[str, bytes]) -> None:
             if ev.type == "step":
                 cur.last_step = ev.data
+            elif ev.type == "mission.status":
+                last_status[0] = ev.data.get("status", "")
 
         bus.subscribe(self._store_writer(mid))
         bus.subscribe(track)
@@ -290,7 +295,8 @@ class MissionRunner:
             else:
                 cause = result.failure_cause if result is not None else "unknown"
                 status, message = "failed", f"failed: {cause or 'unknown cause'}"
-            bus.publish(MissionStatusData(status=status, message=message))
+            if last_status[0] != status:  # the navigator may have said it already
+                bus.publish(MissionStatusData(status=status, message=message))
             self.store.set_status(mid, status, ended_at=time.time(), message=message,
                                   result=result.model_dump() if result is not None else None)
             self._current = None

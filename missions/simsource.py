@@ -33,21 +33,15 @@ def build_sim_mission(rec: MissionRecord, store: Store, config: Any) -> Any:
         from missions.scenes import load_registered_scene
 
         scene = load_registered_scene(rec.scene["scene_id"], store.data_dir)
-    kwargs: dict[str, Any] = dict(
-        goal=goal, scene_seed=scene_seed, scene=scene, robot=rec.robot, planner=rec.planner,
-        vlm=config.vlm,
-        vlm_preset=rec.vlm.split(":", 1)[1] if rec.vlm.startswith("sim:") else config.vlm_preset, max_steps=rec.max_steps, seed=0,
+    vlm_options: dict[str, Any] = {}
+    if config.vlm != "sim":  # ollama / openai: unset options take the backend's defaults
+        vlm_options = {"url": config.vlm_url, "model": config.vlm_model, "api_key": getattr(config, "vlm_api_key", None)}
+        vlm_options = {k: v for k, v in vlm_options.items() if v}
+    mission = SimMission(
+        goal=goal, scene_seed=scene_seed, scene=scene, robot=rec.robot, planner=rec.planner, vlm=config.vlm,
+        vlm_preset=rec.vlm.split(":", 1)[1] if rec.vlm.startswith("sim:") else config.vlm_preset,
+        max_steps=rec.max_steps, seed=0, vlm_options=vlm_options,
     )
-    for opt in ("vlm_model", "vlm_url"):
-        if getattr(config, opt, None):
-            kwargs[opt] = getattr(config, opt)
-    try:
-        mission = SimMission(**kwargs)
-    except TypeError:
-        # an older SimMission without the real-VLM options
-        kwargs.pop("vlm_model", None)
-        kwargs.pop("vlm_url", None)
-        mission = SimMission(**kwargs)
     if getattr(mission, "scene", None) is None and scene is None and scene_seed is not None:
         try:
             from navcore.sim.generate import generate_house

@@ -220,6 +220,7 @@ class Health(BaseModel):
     robot: str
     planner: str
     vlm: str
+    max_steps: int
     viser_port: int | None
     replay_viser_port: int | None
     auth_required: bool

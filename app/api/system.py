@@ -78,7 +78,7 @@ def health(request: Request, store: StoreDep, runner: RunnerDep, settings: Setti
     return Health(
         status="ok", source=request.app.state.source, navigator_available=navigator_available(),
         robot=settings.robot, planner=settings.planner,
-        vlm=settings.vlm if settings.vlm != "sim" else f"sim:{settings.vlm_preset}",
+        vlm=settings.vlm if settings.vlm != "sim" else f"sim:{settings.vlm_preset}", max_steps=settings.max_steps,
         viser_port=live.live_port if live else None, replay_viser_port=live.replay_port if live else None,
         auth_required=bool(settings.api_token), queue_length=counts.get("queued", 0),
         running=runner.current_mission_id, missions=counts,

@@ -51,8 +51,6 @@ def serve_command(
         parse_body(settings.robot)
     except EmbodimentError as exc:
         fail(str(exc))
-    if settings.vlm != "sim" and not (settings.vlm_model and settings.vlm_url):
-        fail(f"--vlm {settings.vlm} needs --vlm-model and --vlm-url")
     if settings.port and not _port_free(settings.host, settings.port):
         fail(f"port {settings.port} on {settings.host} is in use; pick another with --port")
     try:
