@@ -106,3 +106,22 @@ def test_fabric_and_wood_chairs_of_one_colour_look_different():
     a = np.sort(fabric[:, 0])[:: max(1, len(fabric) // 500)][:400]
     b = np.sort(wood[:, 0])[:: max(1, len(wood) // 500)][:400]
     assert np.abs(a - b).mean() > 3
+
+
+def test_adaptive_ray_casting_matches_one_ray_per_pixel():
+    """The 2x2 adaptive cast (the default, for speed) must give the same images as casting every pixel."""
+    from navcore.embodiment import PRESETS
+    from navcore.sim.render import RenderConfig
+    from navcore.sim.world import World
+
+    scene = generate_house(5)
+    fast, exact = Renderer(scene), Renderer(scene, RenderConfig(adaptive=False))
+    world = World(scene, PRESETS["habitat"], Pose2D(0, 0, 0))
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        pose = Pose2D(*world.sample_navigable(rng), float(rng.uniform(-math.pi, math.pi)))
+        a, b = fast.render(pose, CAM), exact.render(pose, CAM)
+        assert fast.last_recast_fraction < 0.5  # it really cast fewer rays
+        assert (np.abs(a.depth - b.depth) > 0.005).mean() < 0.002
+        assert (a.instance_ids != b.instance_ids).mean() < 0.002
+        assert (np.abs(a.rgb.astype(int) - b.rgb.astype(int)).max(axis=2) > 20).mean() < 0.005

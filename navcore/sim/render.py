@@ -34,6 +34,9 @@ class RenderConfig:
     sun_dir: tuple[float, float, float] = (0.35, 0.55, 0.76)  # towards the light, world frame
     ceiling: bool = True
     max_depth: float = 0.0  # m; 0 keeps every return (real RGB-D cameras clip at ~10 m)
+    # Cast every second row/column, fill planar cells exactly, re-cast the rest:
+    # ~2x fewer rays at 640x480 (benchmarks/bench_sim.py); False = one ray per pixel.
+    adaptive: bool = True
 
 
 @dataclass
@@ -63,6 +66,51 @@ def _hash_noise(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return h - np.floor(h)
 
 
+# Surface patterns are periodic tiles TEXTURE_TILE metres square, TEXTURE_SIZE texels a
+# side (2.3 mm texels: finer than a pixel's footprint beyond ~1 m at 640x480, 79 deg).
+# Frequencies are whole multiples of the tile so tiles join without seams.
+TEXTURE_TILE = 0.6  # m; planks (0.15 m) and floor tiles (0.3 m) divide it
+TEXTURE_SIZE = 256
+
+
+def _make_textures() -> tuple[np.ndarray, np.ndarray]:
+    n = TEXTURE_SIZE
+    g = (np.arange(n) + 0.5) / n  # tile coordinates in [0, 1)
+    V, U = np.meshgrid(g, g, indexing="ij")  # texture[v, u]
+    two_pi = 2 * np.pi
+    tex = np.ones((len(MATERIAL_IDS), n, n), np.float32)
+
+    def cells(a, k):  # integer cell index of k cells per tile
+        return np.floor(a * k)
+
+    grain = np.sin(two_pi * 4 * U + 2.5 * np.sin(two_pi * 1 * V + two_pi * 1 * U))
+    tex[MATERIAL_IDS["wood"]] = 0.88 + 0.1 * grain + 0.04 * _hash_noise(cells(V, 4), cells(U, 1))
+    planks = np.sin(two_pi * 4 * V + 2.5 * np.sin(two_pi * 1 * U + two_pi * 1 * V))  # grain along the planks
+    floor = 0.88 + 0.1 * planks + 0.05 * _hash_noise(cells(U, 4), cells(V, 1))
+    tex[MATERIAL_IDS["floor_wood"]] = np.where(np.mod(U * 4, 1.0) < 0.04, floor * 0.7, floor)  # 0.15 m planks
+    weave = np.sign(np.sin(two_pi * 25 * U)) * np.sign(np.sin(two_pi * 25 * V))  # 2.4 cm threads
+    tex[MATERIAL_IDS["fabric"]] = 0.9 + 0.07 * weave + 0.05 * (_hash_noise(cells(U, 72), cells(V, 72)) - 0.5)
+    tex[MATERIAL_IDS["metal"]] = 0.93 + 0.05 * np.sin(two_pi * 86 * U + two_pi * V)  # brushed
+    grout = (np.mod(U * 2, 1.0) < 0.04) | (np.mod(V * 2, 1.0) < 0.04)  # 0.3 m tiles
+    tex[MATERIAL_IDS["floor_tile"]] = np.where(grout, 0.65, 0.95 + 0.05 * _hash_noise(cells(U, 2), cells(V, 2)))
+    tex[MATERIAL_IDS["leather"]] = 0.86 + 0.08 * np.sin(two_pi * 2 * U) * np.sin(two_pi * 2 * V) + 0.05 * _hash_noise(cells(U, 36), cells(V, 36))
+    tex[MATERIAL_IDS["stone"]] = 0.8 + 0.25 * _hash_noise(cells(U, 54), cells(V, 54))
+    tex[MATERIAL_IDS["plaster"]] = 0.96 + 0.04 * _hash_noise(cells(U, 12), cells(V, 12))
+    # gloss: strength x cos^power of the head-light angle (Blinn-Phong, view = light direction)
+    gloss = {"wood": (0.06, 8), "floor_wood": (0.06, 8), "metal": (0.55, 24), "plastic": (0.22, 12), "ceramic": (0.45, 40),
+             "floor_tile": (0.25, 30), "leather": (0.15, 10), "glass": (0.8, 60), "stone": (0.1, 8)}
+    q = np.arange(256) / 255.0
+    spec = np.zeros((len(MATERIAL_IDS), 256), np.float32)
+    for name, (k, power) in gloss.items():
+        spec[MATERIAL_IDS[name]] = 255.0 * k * q ** power
+    return tex, spec
+
+
+_TEXTURES, _SPECULAR = _make_textures()
+# per-material colour tints (metal greys out, glass goes blue-grey), applied per triangle
+_TINTS = {"metal": (0.75, (0.75, 0.76, 0.8)), "glass": (0.8, (0.62, 0.74, 0.8))}
+
+
 class Renderer:
     """Ray-casts one scene. Built once per scene (geometry upload); ``render`` per frame."""
 
@@ -72,11 +120,11 @@ class Renderer:
         self.soup = soup if soup is not None else scene_soup(scene, ceiling=self.config.ceiling)
         self._rs = o3d.t.geometry.RaycastingScene(nthreads=1)
         self._rs.add_triangles(o3d.core.Tensor(self.soup.vertices), o3d.core.Tensor(self.soup.triangles))
-        self._ray_cache: dict[CameraIntrinsics, np.ndarray] = {}
+        self._ray_cache: dict[CameraIntrinsics, dict[str, np.ndarray]] = {}
+        self.last_recast_fraction = 1.0  # rays cast / pixels in the last adaptive render
         sun = np.asarray(self.config.sun_dir, np.float32)
         self._sun = sun / np.linalg.norm(sun)
         self._static = self._triangle_terms()
-        self._materials = [m for m, i in MATERIAL_IDS.items() if (self.soup.material == i).any()]
 
     def _triangle_terms(self) -> dict[str, np.ndarray]:
         """Per-triangle constants: sky light (faces are planar) and which world axes span the face."""
@@ -87,7 +135,14 @@ class Renderer:
         light = (cfg.ambient + cfg.sun * np.abs(n @ self._sun)).astype(np.float32)
         a = np.abs(n)
         axis = np.where(a[:, 2] >= np.maximum(a[:, 0], a[:, 1]), 0, np.where(a[:, 0] >= a[:, 1], 1, 2)).astype(np.int8)
-        return {"light": light, "axis": axis}
+        n32 = n.astype(np.float32)
+        color = self.soup.color.astype(np.float32).copy()
+        for name, (keep, tint) in _TINTS.items():
+            sel = self.soup.material == MATERIAL_IDS[name]
+            color[sel] = color[sel] * keep + (1 - keep) * np.asarray(tint, np.float32)
+        plane_c = np.einsum("ij,ij->i", n, v[tri[:, 0]]).astype(np.float32)  # plane n.x = c
+        return {"light": light, "axis": axis, "n": n32, "plane_c": plane_c, "color255": [np.ascontiguousarray(color[:, c] * 255.0, np.float32) for c in range(3)],
+                "mat32": self.soup.material.astype(np.int32)}
 
     def _camera_rays(self, intr: CameraIntrinsics) -> dict[str, np.ndarray]:
         """Per-camera cache: camera-frame ray components, 1/|ray|, and a reusable ray buffer."""
@@ -110,6 +165,60 @@ class Renderer:
             "normals": ans["primitive_normals"].numpy(),
         }
 
+    def _trace(self, buf: np.ndarray, h: int, w: int, rot: np.ndarray, origin: np.ndarray, cam: dict) -> tuple[np.ndarray, np.ndarray]:
+        """(t_hit, primitive id; -1 = miss) for every ray of an h x w image.
+
+        Adaptive (``RenderConfig.adaptive``): rays on every second row and column
+        first. A 2x2-sample cell whose four corners hit the same triangle lies
+        inside that triangle's (convex) projection, so its pixels take their depth
+        from the triangle's plane exactly; all other pixels are cast. What can be
+        lost: something thinner than 2 px that slips between the samples in front
+        of a single triangle.
+        """
+        if not self.config.adaptive or h < 4 or w < 4 or h % 2 or w % 2:
+            ans = self.cast(buf)
+            t = ans["t_hit"]
+            prim = ans["primitive_ids"].astype(np.int32)
+            prim[~np.isfinite(t)] = -1
+            self.last_recast_fraction = 1.0
+            return t, prim
+        # samples at rows 0, 2, ..., h-2 and h-1 (same for columns): cell k covers rows 2k, 2k+1
+        rows = np.r_[np.arange(0, h - 1, 2), h - 1]
+        cols = np.r_[np.arange(0, w - 1, 2), w - 1]
+        coarse = (rows[:, None] * w + cols[None, :]).ravel()
+        ans = self.cast(np.take(buf, coarse, axis=0))  # np.take: ~9x faster than fancy row indexing
+        tc = ans["t_hit"]
+        pc = ans["primitive_ids"].astype(np.int32)
+        pc[~np.isfinite(tc)] = -1
+        grid = pc.reshape(len(rows), len(cols))
+        a = grid[:-1, :-1]
+        cell = np.where((a == grid[1:, :-1]) & (a == grid[:-1, 1:]) & (a == grid[1:, 1:]), a, np.int32(-2))
+        prim = np.repeat(np.repeat(cell, 2, axis=0), 2, axis=1).ravel()
+        prim[coarse] = pc
+        # plane depth of every pixel from its cell's triangle, in camera terms:
+        # n.d = (R^T n).(rx, ry, 1), so per-triangle coefficients do it without gathers of rays
+        st = self._static
+        m = st["n"] @ rot.astype(np.float32)  # (T, 3) = R^T n per triangle
+        off = st["plane_c"] - st["n"] @ origin.astype(np.float32)
+        pk = np.maximum(prim, 0)
+        denom = m[:, 0][pk] * cam["rx"] + m[:, 1][pk] * cam["ry"] + m[:, 2][pk]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = off[pk] / denom
+        bad = (prim >= 0) & ~((np.abs(denom) > 1e-6) & (t > 0))
+        prim[bad] = -2
+        t[prim == -1] = np.inf
+        t[coarse] = tc
+        rest = np.nonzero(prim == -2)[0]
+        if len(rest):
+            ans = self.cast(np.take(buf, rest, axis=0))
+            tr = ans["t_hit"]
+            pr = ans["primitive_ids"].astype(np.int32)
+            pr[~np.isfinite(tr)] = -1
+            t[rest] = tr
+            prim[rest] = pr
+        self.last_recast_fraction = (len(coarse) + len(rest)) / float(h * w)
+        return t.astype(np.float32, copy=False), prim
+
     def render(self, pose: Pose2D, camera: CameraSpec) -> RenderResult:
         intr = camera.intrinsics
         h, w = intr.height, intr.width
@@ -123,21 +232,23 @@ class Renderer:
             buf[:, 3 + i] += ry * np.float32(rot[i, 1])
             buf[:, 3 + i] += np.float32(rot[i, 2])
             buf[:, i] = np.float32(origin[i])
-        ans = self.cast(buf)
-        t = ans["t_hit"]
-        hit = np.isfinite(t)
+        t, prim = self._trace(buf, h, w, rot, origin, cam)
+        hit = prim >= 0
         if self.config.max_depth > 0:
             hit &= t <= self.config.max_depth
         all_hit = bool(hit.all())
         idx = None if all_hit else np.nonzero(hit)[0]
-        prim = ans["primitive_ids"] if all_hit else ans["primitive_ids"][idx]
-        prim = prim.astype(np.int32)
+        ph = (prim if all_hit else prim[idx]).astype(np.int32)
+        th = t if all_hit else t[idx]
         depth = np.where(hit, t, np.float32(0.0)).astype(np.float32, copy=False)
-        inst = self.soup.instance[prim]
-        rgb = self._shade(prim, ans["normals"] if all_hit else ans["normals"][idx],
-                          buf[:, 3:] if all_hit else buf[idx, 3:], cam["inv_norm"] if all_hit else cam["inv_norm"][idx],
-                          t if all_hit else t[idx], origin.astype(np.float32))
-        rgb8 = np.clip(rgb * np.float32(255.0), 0, 255).astype(np.uint8)
+        inst = self.soup.instance[ph]
+        # head-light cosine |n.d|/|d| from per-triangle camera-frame normals (no per-pixel normal gathers)
+        m = self._static["n"] @ rot.astype(np.float32)
+        rxh, ryh = (cam["rx"], cam["ry"]) if all_hit else (cam["rx"][idx], cam["ry"][idx])
+        inv = cam["inv_norm"] if all_hit else cam["inv_norm"][idx]
+        head = np.abs(m[:, 0][ph] * rxh + m[:, 1][ph] * ryh + m[:, 2][ph]) * inv
+        np.minimum(head, np.float32(1.0), out=head)
+        rgb8 = self._shade(ph, head, buf[:, 3:] if all_hit else np.take(buf, idx, axis=0)[:, 3:], th, origin.astype(np.float32))
         if not all_hit:
             full = np.zeros((h * w, 3), np.uint8)
             full[idx] = rgb8
@@ -148,79 +259,27 @@ class Renderer:
         return RenderResult(rgb8.reshape(h, w, 3), depth.reshape(h, w), inst.reshape(h, w).astype(np.int32, copy=False))
 
     # ---------------------------------------------------------------- shading
-    def _shade(self, prim: np.ndarray, n: np.ndarray, d: np.ndarray, inv_norm: np.ndarray, t: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    def _shade(self, prim: np.ndarray, head: np.ndarray, d: np.ndarray, t: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        """RGB uint8 (N, 3) of hit pixels: (sky + head light) x material pattern x colour + gloss."""
         st = self._static
         f32 = np.float32
-        head = np.abs(n[:, 0] * d[:, 0] + n[:, 1] * d[:, 1] + n[:, 2] * d[:, 2]) * inv_norm
         light = st["light"][prim] + f32(self.config.headlight) * head
         axis = st["axis"][prim]
         px = origin[0] + d[:, 0] * t
         py = origin[1] + d[:, 1] * t
-        pz = origin[2] + d[:, 2] * t
-        top = axis == 0
         u = np.where(axis == 1, py, px)
-        v = np.where(top, py, pz)
-        mat = self.soup.material[prim]
-        pattern = np.ones(len(prim), f32)
-        out = self.soup.color[prim]
-        spec = np.zeros(len(prim), f32)
-        M = MATERIAL_IDS
-        groups = {name: np.nonzero(mat == M[name])[0] for name in self._materials}
-
-        def gloss(k: np.ndarray, strength: float, power: float) -> None:
-            # Blinn-Phong with the head light: view and light directions coincide
-            spec[k] = f32(strength) * head[k] ** f32(power)
-
-        for name in ("wood", "floor_wood"):
-            k = groups.get(name)
-            if k is not None and len(k):
-                uk, vk = u[k], v[k]
-                if name == "floor_wood":  # planks 15 cm wide, grain along them
-                    uk, vk = vk, uk
-                g = np.sin(uk * f32(38.0) + f32(2.5) * np.sin(vk * f32(4.0) + uk * f32(1.3)))
-                pat = f32(0.88) + f32(0.1) * g + f32(0.04) * _hash_noise(np.floor(vk * 7), np.floor(uk * 2))
-                if name == "floor_wood":
-                    pat = np.where(np.mod(vk, f32(0.15)) < f32(0.006), pat * f32(0.7), pat)
-                pattern[k] = pat
-                gloss(k, 0.06, 8.0)
-        k = groups.get("fabric")
-        if k is not None and len(k):
-            uk, vk = u[k], v[k]
-            weave = np.sign(np.sin(uk * f32(260.0))) * np.sign(np.sin(vk * f32(260.0)))
-            pattern[k] = f32(0.9) + f32(0.07) * weave + f32(0.05) * (_hash_noise(np.floor(uk * 120), np.floor(vk * 120)) - f32(0.5))
-        k = groups.get("metal")
-        if k is not None and len(k):
-            pattern[k] = f32(0.93) + f32(0.05) * np.sin(u[k] * f32(900.0) + v[k] * f32(3.0))
-            out[k] = out[k] * f32(0.75) + f32(0.25) * np.array([0.75, 0.76, 0.8], f32)
-            gloss(k, 0.55, 24.0)
-        k = groups.get("plastic")
-        if k is not None and len(k):
-            gloss(k, 0.22, 12.0)
-        k = groups.get("ceramic")
-        if k is not None and len(k):
-            gloss(k, 0.45, 40.0)
-        k = groups.get("floor_tile")
-        if k is not None and len(k):
-            uk, vk = u[k], v[k]
-            grout = (np.mod(uk, f32(0.3)) < f32(0.012)) | (np.mod(vk, f32(0.3)) < f32(0.012))
-            pattern[k] = np.where(grout, f32(0.65), f32(0.95) + f32(0.05) * _hash_noise(np.floor(uk / f32(0.3)), np.floor(vk / f32(0.3))))
-            gloss(k, 0.25, 30.0)
-        k = groups.get("leather")
-        if k is not None and len(k):
-            uk, vk = u[k], v[k]
-            pattern[k] = f32(0.86) + f32(0.08) * np.sin(uk * f32(21.0)) * np.sin(vk * f32(17.0)) + f32(0.05) * _hash_noise(np.floor(uk * 60), np.floor(vk * 60))
-            gloss(k, 0.15, 10.0)
-        k = groups.get("glass")
-        if k is not None and len(k):
-            out[k] = out[k] * f32(0.8) + f32(0.2) * np.array([0.62, 0.74, 0.8], f32)
-            gloss(k, 0.8, 60.0)
-        k = groups.get("stone")
-        if k is not None and len(k):
-            pattern[k] = f32(0.8) + f32(0.25) * _hash_noise(np.floor(u[k] * 90), np.floor(v[k] * 90))
-            gloss(k, 0.1, 8.0)
-        k = groups.get("plaster")
-        if k is not None and len(k):
-            pattern[k] = f32(0.96) + f32(0.04) * _hash_noise(np.floor(u[k] * 20), np.floor(v[k] * 20))
-        out *= (light * pattern)[:, None]
-        out += spec[:, None]
+        v = np.where(axis == 0, py, origin[2] + d[:, 2] * t)
+        scale = f32(TEXTURE_SIZE / TEXTURE_TILE)
+        iu = (u * scale).astype(np.int32) % TEXTURE_SIZE
+        iv = (v * scale).astype(np.int32) % TEXTURE_SIZE
+        mat = st["mat32"][prim]
+        pattern = _TEXTURES.ravel()[(mat * TEXTURE_SIZE + iv) * TEXTURE_SIZE + iu]
+        spec = _SPECULAR.ravel()[mat * 256 + (head * f32(255.0)).astype(np.int32)]
+        shade = light * pattern
+        out = np.empty((len(prim), 3), np.uint8)
+        for c in range(3):  # per channel: 1-D gathers are far cheaper than (N, 3) ones
+            ch = st["color255"][c][prim] * shade
+            ch += spec
+            np.clip(ch, 0, 255, out=ch)
+            out[:, c] = ch
         return out
