@@ -125,3 +125,24 @@ def test_adaptive_ray_casting_matches_one_ray_per_pixel():
         assert (np.abs(a.depth - b.depth) > 0.005).mean() < 0.002
         assert (a.instance_ids != b.instance_ids).mean() < 0.002
         assert (np.abs(a.rgb.astype(int) - b.rgb.astype(int)).max(axis=2) > 20).mean() < 0.005
+
+
+def test_concurrent_renders_of_one_scene_do_not_mix():
+    """Missions in threads share a scene's renderer; frames must come out as if rendered alone."""
+    import threading
+
+    scene = generate_house(1)
+    r = Renderer(scene)
+    poses = [Pose2D(3.0, 3.0, 0.5 * k) for k in range(6)]
+    ref = [r.render(p, CAM).depth.copy() for p in poses]
+    out: list = [None] * len(poses)
+
+    def job(k: int) -> None:
+        out[k] = r.render(poses[k], CAM).depth
+
+    threads = [threading.Thread(target=job, args=(k,)) for k in range(len(poses))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert all(np.array_equal(a, b) for a, b in zip(ref, out, strict=True))

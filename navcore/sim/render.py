@@ -14,6 +14,7 @@ crops of a red fabric chair and a red wooden chair differ.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,6 +123,8 @@ class Renderer:
         self._rs.add_triangles(o3d.core.Tensor(self.soup.vertices), o3d.core.Tensor(self.soup.triangles))
         self._ray_cache: dict[CameraIntrinsics, dict[str, np.ndarray]] = {}
         self.last_recast_fraction = 1.0  # rays cast / pixels in the last adaptive render
+        # worlds on one scene share this renderer (and its ray buffers): one frame at a time
+        self._lock = threading.Lock()
         sun = np.asarray(self.config.sun_dir, np.float32)
         self._sun = sun / np.linalg.norm(sun)
         self._static = self._triangle_terms()
@@ -220,6 +223,11 @@ class Renderer:
         return t.astype(np.float32, copy=False), prim
 
     def render(self, pose: Pose2D, camera: CameraSpec) -> RenderResult:
+        """RGB, depth and instance ids seen from ``camera`` on a robot at ``pose``. Thread-safe."""
+        with self._lock:
+            return self._render(pose, camera)
+
+    def _render(self, pose: Pose2D, camera: CameraSpec) -> RenderResult:
         intr = camera.intrinsics
         h, w = intr.height, intr.width
         rot, origin = camera_rotation(pose, camera)
