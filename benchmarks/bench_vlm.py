@@ -29,7 +29,8 @@ from navcore.sim.generate import generate_house  # noqa: E402
 from navcore.sim.vlm import SimulatedVLM  # noqa: E402
 from navcore.sim.world import World  # noqa: E402
 from navcore.types import Pose2D, SemanticNode, TargetProfile  # noqa: E402
-from navcore.vlm.parse import parse_detections, parse_point, parse_profile, parse_verdict  # noqa: E402
+from navcore.vlm.answers import parse_profile, parse_verdict  # noqa: E402
+from navcore.vlm.parse import parse_detections, parse_point  # noqa: E402
 
 FIXTURE = ROOT.parent / "shared" / "fixtures" / "vlm" / "qwen3vl_grounding_640x479.txt"
 

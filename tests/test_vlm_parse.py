@@ -4,15 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from navcore.vlm.parse import (
-    ParseError,
-    coords_for_model,
-    parse_detections,
-    parse_point,
-    parse_profile,
-    parse_relations,
-    parse_verdict,
-)
+from navcore.vlm.answers import parse_profile, parse_relations, parse_verdict
+from navcore.vlm.parse import ParseError, coords_for_model, parse_detections, parse_point
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
 FIXTURE = SHARED / "fixtures" / "vlm" / "qwen3vl_grounding_640x479.txt"

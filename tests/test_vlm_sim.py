@@ -23,9 +23,10 @@ from navcore.types import (
     SemanticNode,
     TargetProfile,
 )
+from navcore.vlm.answers import parse_profile, parse_verdict
 from navcore.vlm.base import VLM
 from navcore.vlm.factory import make_vlm
-from navcore.vlm.parse import parse_detections, parse_point, parse_profile, parse_verdict
+from navcore.vlm.parse import parse_detections, parse_point
 
 W, H = 640, 480
 CAMERA = CameraSpec(CameraIntrinsics.from_hfov(W, H, 79.0), height=0.88)

@@ -45,7 +45,6 @@ from navcore.sim.vlm_perception import (
     Vocabulary,
     canon,
     dominant_instance,
-    floor_samples,
     label_of,
     object_attributes,
     pair_relations,
@@ -58,12 +57,10 @@ from navcore.sim.vlm_perception import (
 )
 from navcore.sim.vlm_presets import (
     LOOKALIKES,
-    PRIOR_DOOR_BONUS,
-    PRIOR_UNKNOWN_ROOM,
-    ROOM_PRIOR,
     SimVLMConfig,
     resolve_preset,
 )
+from navcore.sim.vlm_waypoints import choose_waypoint
 from navcore.types import (
     RELATIONS,
     ContextRelation,
@@ -364,52 +361,13 @@ class SimulatedVLM:
             if ft is None:
                 return None, self._unknown_image(prompt, 1)
             h, w = ft.instance_ids.shape
-            point = self._choose_waypoint(ft, profile)
+            point = choose_waypoint(ft, self.truth, profile.core, self.config, self._rng)
             if point is None:
                 answer = {"waypoint": False, "reason": "no visible floor leads toward it"}
             else:
                 answer = {"waypoint": True, "point_2d": [round(point[0] * 1000 / w), round(point[1] * 1000 / h)],
                           "reason": "open floor toward where it usually is"}
             return point, self._record(prompt, answer, 1, h * w)
-
-    def room_scores(self, category: str, room_ids: list[str | None]) -> np.ndarray:
-        """Prior score of each floor sample's room (from ``ROOM_PRIOR``)."""
-        prior = ROOM_PRIOR.get(canon(category), {})
-        by_room = {r: prior.get(self.truth.room_type(r) or "", PRIOR_UNKNOWN_ROOM) for r in set(room_ids)}
-        return np.array([by_room[r] for r in room_ids], dtype=np.float64)
-
-    def _choose_waypoint(self, ft: FrameTruth, profile: TargetProfile) -> tuple[float, float] | None:
-        c = self.config
-        if self._chance(c.waypoint_none):
-            return None
-        fs = floor_samples(ft, self.truth)
-        if fs is None:
-            return None
-        score = self.room_scores(profile.core, fs.room_ids)
-        prior = ROOM_PRIOR.get(canon(profile.core), {})
-        here = self.truth.scene.room_at(ft.pose.x, ft.pose.y) if ft.pose is not None else None
-        here_id = here.room_id if here is not None else None
-        for door in self.truth.scene.doors:
-            near = np.hypot(fs.xy[:, 0] - door.center[0], fs.xy[:, 1] - door.center[1]) < max(0.5, door.width)
-            if not near.any():
-                continue
-            for rid in door.rooms:
-                if rid is not None and rid != here_id and rid not in self.truth.visited_rooms:
-                    rtype = self.truth.room_type(rid)
-                    score[near] = np.maximum(score[near], PRIOR_DOOR_BONUS * prior.get(rtype, PRIOR_UNKNOWN_ROOM))
-        # farther floor is more progress; 4 m is about a room's depth
-        utility = score * (0.5 + 0.5 * np.minimum(1.0, fs.distance / 4.0))
-        best = score.max()
-        if self._chance(c.waypoint_misdirect):
-            pool = np.nonzero(score < best - 1e-9)[0]
-            if pool.size == 0:
-                pool = np.arange(len(score))
-            k = int(self._rng.choice(pool))
-        else:
-            top = np.nonzero(score >= best - 1e-9)[0]
-            order = top[np.argsort(-utility[top])]
-            k = int(self._rng.choice(order[: max(1, len(order) // 5)]))
-        return (float(fs.us[k]), float(fs.vs[k]))
 
     # ---------------------------------------------------------------- relations
     def relations(self, image: np.ndarray, nodes: list[tuple[SemanticNode, tuple[float, float, float, float]]]

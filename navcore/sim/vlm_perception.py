@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navcore.geometry import body_to_world, camera_to_body, pixel_rays
 from navcore.sim.scene import MATERIALS, ROOM_TYPES, SIZE_CLASSES, SceneObject
 from navcore.sim.truth import FrameTruth, GroundTruth
 from navcore.sim.vlm_presets import SYNONYMS
@@ -30,10 +29,6 @@ MATERIAL_WORDS = {"wooden": "wood", "timber": "wood", "metallic": "metal", "stee
 SIZE_WORDS = {"small": "small", "little": "small", "tiny": "small", "medium": "medium", "large": "large",
               "big": "large", "huge": "large"}
 ALL_WORDS = ("object", "objects", "everything", "all", "*", "anything")
-FLOOR_Z_TOL = 0.05  # m: back-projected points this close to z = 0 are floor
-# "Safe" floor keeps this far from furniture footprints and walls: the Habitat
-# body's 0.18 m radius plus a margin. The model does not know the body either.
-FLOOR_CLEARANCE_M = 0.35
 OBJECT_FILL = 0.6  # share of an object's bounding-box silhouette its parts cover (chairs ~0.4, cabinets ~0.9)
 
 
@@ -264,94 +259,3 @@ def relation_holds(truth: GroundTruth, obj: SceneObject, rel: ContextRelation) -
             if rel.relation in found or (rel.relation == "in" and "on" in found):
                 return True
     return False
-
-
-# --------------------------------------------------------------------------- floor
-
-
-@dataclass
-class FloorSample:
-    us: np.ndarray
-    vs: np.ndarray
-    xy: np.ndarray  # (N, 2) world
-    distance: np.ndarray  # (N,) m from the camera
-    room_ids: list[str | None]
-
-
-def floor_samples(ft: FrameTruth, truth: GroundTruth, stride: int = 12) -> FloorSample | None:
-    """Visible floor pixels on a grid, away from obstacles and the image border, with their rooms."""
-    if ft.pose is None or ft.camera is None or ft.depth is None or ft.offset != (0, 0):
-        return None
-    ids, depth = ft.instance_ids, ft.depth
-    h, w = ids.shape
-    vs, us = np.mgrid[stride // 2:h:stride, stride // 2:w:stride]
-    d = depth[vs, us]
-    ok = (ids[vs, us] == 0) & (d > 0)
-    # "safe": the grid neighbours are floor-coloured background too (a cheap erosion)
-    pad = np.pad(ok, 1, constant_values=False)
-    ok = ok & pad[:-2, 1:-1] & pad[2:, 1:-1] & pad[1:-1, :-2] & pad[1:-1, 2:]
-    if not ok.any():
-        return None
-    us, vs, d = us[ok], vs[ok], d[ok]
-    pts = pixel_rays(ft.camera.intrinsics, us.astype(np.float64), vs.astype(np.float64)) * d[:, None]
-    world = body_to_world(camera_to_body(pts, ft.camera), ft.pose)
-    floor = np.abs(world[:, 2]) < FLOOR_Z_TOL
-    if not floor.any():
-        return None
-    safe = floor.copy()
-    safe[floor] = clearance(truth, world[floor, :2]) > FLOOR_CLEARANCE_M
-    if not safe.any():
-        return None
-    xy = world[safe, :2]
-    dist = np.hypot(xy[:, 0] - ft.pose.x, xy[:, 1] - ft.pose.y)
-    return FloorSample(us[safe].astype(np.float64), vs[safe].astype(np.float64), xy, dist, rooms_at(truth, xy))
-
-
-def clearance(truth: GroundTruth, xy: np.ndarray) -> np.ndarray:
-    """Distance (m) from each point to the nearest floor-standing object footprint or wall."""
-    best = np.full(len(xy), np.inf)
-    x, y = xy[:, 0], xy[:, 1]
-    lo, hi = xy.min(axis=0) - 3.0, xy.max(axis=0) + 3.0  # objects far from every sample cannot matter
-    for o in truth.objects:
-        if o.position[2] - o.size[2] / 2 > 1.0 or o.size[2] < 0.05:
-            continue  # wall-mounted things and rugs do not block the floor
-        if not (lo[0] <= o.position[0] <= hi[0] and lo[1] <= o.position[1] <= hi[1]):
-            continue
-        c, s = math.cos(o.yaw), math.sin(o.yaw)
-        dx, dy = x - o.position[0], y - o.position[1]
-        lx, ly = c * dx + s * dy, -s * dx + c * dy
-        d = np.hypot(np.maximum(np.abs(lx) - o.size[0] / 2, 0.0), np.maximum(np.abs(ly) - o.size[1] / 2, 0.0))
-        np.minimum(best, d, out=best)
-    for wall in truth.scene.walls:
-        ax, ay = wall.a
-        bx, by = wall.b
-        if max(ax, bx) < lo[0] or min(ax, bx) > hi[0] or max(ay, by) < lo[1] or min(ay, by) > hi[1]:
-            continue
-        vx, vy = bx - ax, by - ay
-        L2 = vx * vx + vy * vy
-        t = np.clip(((x - ax) * vx + (y - ay) * vy) / L2, 0.0, 1.0) if L2 > 0 else np.zeros_like(x)
-        d = np.hypot(x - (ax + t * vx), y - (ay + t * vy)) - wall.thickness / 2
-        np.minimum(best, d, out=best)
-    return best
-
-
-def rooms_at(truth: GroundTruth, xy: np.ndarray) -> list[str | None]:
-    """Room id at each point (vectorised even-odd test per room polygon)."""
-    out: list[str | None] = [None] * len(xy)
-    x, y = xy[:, 0], xy[:, 1]
-    unassigned = np.ones(len(xy), bool)
-    for room in truth.scene.rooms:
-        pts = np.asarray(room.polygon, dtype=np.float64)
-        inside = np.zeros(len(xy), bool)
-        x1, y1 = pts[:, 0], pts[:, 1]
-        x2, y2 = np.roll(x1, -1), np.roll(y1, -1)
-        for i in range(len(pts)):
-            crosses = (y1[i] > y) != (y2[i] > y)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                xi = x1[i] + (y - y1[i]) * (x2[i] - x1[i]) / (y2[i] - y1[i])
-            inside ^= crosses & (x < xi)
-        hit = inside & unassigned
-        for k in np.nonzero(hit)[0]:
-            out[k] = room.room_id
-        unassigned &= ~hit
-    return out

@@ -30,15 +30,8 @@ from navcore.types import (
     VLMCall,
 )
 from navcore.vlm import prompts
-from navcore.vlm.parse import (
-    ParseError,
-    coords_for_model,
-    parse_detections,
-    parse_point,
-    parse_profile,
-    parse_relations,
-    parse_verdict,
-)
+from navcore.vlm.answers import parse_profile, parse_relations, parse_verdict
+from navcore.vlm.parse import ParseError, coords_for_model, parse_detections, parse_point
 from navcore.vlm.resilience import (
     BackendError,
     CircuitBreaker,
