@@ -1,0 +1,46 @@
+"""Real missions (navcore.simrun on the embedded simulator) through the API with the lifespan running."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import wait_for, wait_status
+
+from missions.runner import navigator_available
+
+pytestmark = pytest.mark.skipif(not navigator_available(), reason="navcore.simrun (the navigator) is not installed")
+
+
+@pytest.fixture
+def sim_client(make_client):
+    # perfect simulated VLM, as fast as the loop runs: a small house takes seconds
+    return make_client(source="sim", vlm_preset="perfect", realtime=False, max_steps=150)
+
+
+def test_real_category_and_text_missions_reach_a_terminal_state(sim_client):
+    c = sim_client
+    a = c.post("/api/v1/missions", json={"goal": {"kind": "category", "category": "chair"}, "scene": {"seed": 1}}).json()
+    b = c.post("/api/v1/missions", json={"goal": {"kind": "text", "text": "a bed"}, "scene": {"seed": 2},
+                                         "vlm_preset": "default"}).json()
+    assert a["source"] == "sim" and b["vlm"] == "sim:default"
+    ma, mb = wait_status(c, a["id"], timeout=90), wait_status(c, b["id"], timeout=90)
+    assert ma["status"] == "succeeded", ma  # seed 1 has a chair in view range; the perfect VLM finds it
+    assert ma["result"]["success"] and 0 < ma["result"]["spl"] <= 1 and ma["result"]["vlm_calls"] > 0
+    assert mb["status"] in ("succeeded", "failed") and mb["result"] is not None
+    if mb["status"] == "failed":
+        assert mb["result"]["failure_cause"], "a failed real mission names its cause"
+    types = {e["type"] for e in c.get(f"/api/v1/missions/{a['id']}/events", params={"limit": 5000}).json()["items"]}
+    assert {"step", "map.update", "detections", "verification", "vlm.call", "mission.result"} <= types
+
+
+def test_real_mission_cancel_and_pause(make_client):
+    c = make_client(source="sim", vlm_preset="perfect", realtime=True, max_steps=400)  # 10 Hz: time to act
+    m = c.post("/api/v1/missions", json={"goal": {"kind": "category", "category": "toilet"}, "scene": {"seed": 3}}).json()
+    wait_for(lambda: c.get(f"/api/v1/missions/{m['id']}").json()["last_seq"] > 10, 60, what="the mission to move")
+    assert c.post(f"/api/v1/missions/{m['id']}/pause").json()["status"] == "paused"
+    wait_for(lambda: c.get("/api/v1/robot/state").json()["pose"] is not None, 10, what="a pose")
+    seq = c.get(f"/api/v1/missions/{m['id']}").json()["last_seq"]
+    wait_for(lambda: c.get(f"/api/v1/missions/{m['id']}").json()["last_seq"] == seq, 5, what="the loop to hold")
+    assert c.post(f"/api/v1/missions/{m['id']}/resume").json()["status"] == "running"
+    assert c.post(f"/api/v1/missions/{m['id']}/cancel").status_code == 202
+    done = wait_status(c, m["id"], timeout=30)
+    assert done["status"] == "canceled"
