@@ -89,7 +89,7 @@ class OllamaVLM(RemoteVLM):
                                  "start it with `ollama serve`)") from None
         except httpx.HTTPError as exc:
             raise TransientError(f"HTTP failure talking to {where}: {exc}") from None
-        if r.status_code >= 500:
+        if r.status_code >= 500 or r.status_code == 429:  # overloaded: worth a retry after backoff
             raise TransientError(f"server error {r.status_code} from {where}: {_error_text(r)}")
         if r.status_code >= 400:
             err = _error_text(r)
