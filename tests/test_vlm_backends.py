@@ -496,3 +496,12 @@ def test_a_failing_server_is_logged_once(ollama_server, caplog):
             assert vlm.verify_scene(image(64, 64), CHAIR)[1].error
     records = [r for r in caplog.records if r.name == "navcore.vlm"]
     assert len(records) == 1 and "out of memory" in records[0].getMessage()
+
+
+def test_openai_other_400_keeps_response_format(openai_server):
+    openai_server.script = [("status", 400, {"error": {"message": "image too large"}})]
+    vlm = OpenAIVLM(settings(openai_server.url))
+    v, call = vlm.verify_scene(image(64, 64), CHAIR)
+    assert v.answer == "unknown" and "image too large" in call.error
+    assert vlm.use_response_format  # the schema was not the problem
+    assert len(openai_server.requests) == 2  # asked once more without it, then gave up

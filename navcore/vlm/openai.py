@@ -89,8 +89,13 @@ class OpenAIVLM(RemoteVLM):
             detail = _detail(exc)
             if code in (400, 422) and self.use_response_format:
                 self.use_response_format = False
+                try:
+                    answer = self._send(prompt, images)
+                except BackendError:
+                    self.use_response_format = True  # the rejection was about something else
+                    raise
                 self._log_once(f"server rejected response_format ({code}: {detail}); sending without it")
-                return self._send(prompt, images)
+                return answer
             if code >= 500 or code == 429:
                 raise TransientError(f"server error {code} from {where}: {detail}") from None
             if code == 404:
