@@ -89,6 +89,8 @@ def test_import_ros_map_and_generate_episodes(tmp_path):
         (["episodes", "generate", "--task", "iin", "--seeds", "x", "--out", "{tmp}/e.json.gz"], "bad seed range 'x'"),
         (["episodes", "generate", "--task", "iin", "--seeds", "0:1", "--out", "{tmp}/no/such/e.json.gz"], "folder does not exist"),
         (["episodes", "show", "{bad}"], "bad.json: not valid JSON"),
+        (["episodes", "generate", "--task", "iin", "--scene", "{bad}", "--out", "{tmp}/e.json.gz"], "bad.json: not valid JSON"),
+        (["episodes", "generate", "--task", "iin", "--out", "{tmp}/e.json.gz"], "exactly one of --seeds"),
     ],
 )
 def test_bad_input_gives_one_line_error(tmp_path, args, needle):

@@ -83,6 +83,12 @@ def test_procthor_house_imports_rooms_walls_doors_objects(tmp_path):
     # the scene JSON of an import round-trips too
     s.save(tmp_path / "s.json")
     assert Scene.load(tmp_path / "s.json").to_dict() == s.to_dict()
+    # and episodes can be generated in it; they find their scene again by its path
+    from navcore.sim.episodes import generate_episodes_in_file
+
+    eps = generate_episodes_in_file("ovon", tmp_path / "s.json", 2)
+    assert eps and all(e.scene().to_dict() == s.to_dict() for e in eps)
+    assert {e.object_category for e in eps} <= {"dining_table", "laptop", "toaster"}
 
 
 def test_procthor_bad_houses_say_what_is_wrong(tmp_path):

@@ -151,3 +151,20 @@ def test_world_steps_are_fast_enough_for_benchmarks():
     for k in range(300):
         w.step_discrete(DiscreteAction.MOVE_FORWARD if k % 4 else DiscreteAction.TURN_LEFT)
     assert (time.perf_counter() - t) / 300 < 0.005
+
+
+def test_free_poses_for_long_bodies_and_backing_out_of_an_overlap():
+    scene = generate_house(3)
+    rng = np.random.default_rng(0)
+    w = World(scene, GO2, Pose2D(0, 0, 0))
+    for _ in range(20):
+        assert not w.collides(w.sample_free_pose(rng))
+    # a Go2 whose rear overlaps a wall (rear edge at 6.0, face at 5.95), facing away from it:
+    # it can drive off; driving further into the wall stays blocked
+    box = box_room()
+    stuck = World(box, GO2, Pose2D(5.65, 2.0, math.pi))
+    assert stuck.collides(stuck.pose)
+    r = stuck.step_discrete(DiscreteAction.MOVE_FORWARD)
+    assert not r.collided and stuck.pose.x == pytest.approx(5.4) and not stuck.collides(stuck.pose)
+    nose_in = World(box, GO2, Pose2D(5.65, 2.0, 0.0))
+    assert nose_in.step_discrete(DiscreteAction.MOVE_FORWARD).collided and nose_in.pose.x == pytest.approx(5.65)

@@ -185,32 +185,46 @@ def import_scene(
 @episodes_app.command("generate")
 def episodes_generate(
     task: Annotated[str, typer.Option("--task", help="objectnav | iin | textnav | ovon")],
-    seeds: Annotated[str, typer.Option("--seeds", help="House seeds A:B (B exclusive).")],
     out: Annotated[Path, typer.Option("--out", help="Episode file to write (.json.gz).")],
+    seeds: Annotated[str | None, typer.Option("--seeds", help="House seeds A:B (B exclusive).")] = None,
+    scene_file: Annotated[Path | None, typer.Option("--scene", help="Or: a saved scene (e.g. an imported ProcTHOR house).")] = None,
     per_scene: Annotated[int, typer.Option("--per-scene", help="Episodes per house.")] = 5,
     rng_seed: Annotated[int, typer.Option("--rng-seed", help="Seed of the episode sampler.")] = 0,
 ) -> None:
     """Generate episodes in Habitat's ObjectNav json.gz layout."""
-    from navcore.sim.episodes import TASKS, EpisodeError, generate_episodes, save_episodes
+    from navcore.sim.episodes import (
+        TASKS,
+        EpisodeError,
+        generate_episodes,
+        generate_episodes_in_file,
+        save_episodes,
+    )
+    from navcore.sim.scene import SceneError
 
     if task not in TASKS:
         fail(f"unknown task {task!r}: use one of {', '.join(TASKS)}")
-    rng = parse_seed_range(seeds)
+    if (seeds is None) == (scene_file is None):
+        fail("give exactly one of --seeds A:B or --scene FILE")
+    rng = parse_seed_range(seeds) if seeds is not None else None
     if per_scene < 1:
         fail(f"bad --per-scene {per_scene}: need at least 1")
     _write_target(out)
     t0 = time.perf_counter()
     try:
-        eps = generate_episodes(task, rng, per_scene, rng_seed=rng_seed)
+        if rng is not None:
+            eps = generate_episodes(task, rng, per_scene, rng_seed=rng_seed)
+        else:
+            eps = generate_episodes_in_file(task, scene_file, per_scene, rng_seed=rng_seed)
         save_episodes(out, eps)
-    except EpisodeError as exc:
+    except (EpisodeError, SceneError) as exc:
         fail(str(exc))
     except OSError as exc:
         fail(f"cannot write {out}: {exc.strerror or exc}")
     dt = time.perf_counter() - t0
-    short = len(rng) * per_scene - len(eps)
-    note = f" ({short} fewer than asked: some houses had no valid candidates)" if short else ""
-    info(f"wrote {out}: {len(eps)} {task} episodes from {len(rng)} houses in {dt:.1f} s{note}")
+    n_scenes = len(rng) if rng is not None else 1
+    short = n_scenes * per_scene - len(eps)
+    note = f" ({short} fewer than asked: not enough valid candidates)" if short else ""
+    info(f"wrote {out}: {len(eps)} {task} episodes from {n_scenes} scene(s) in {dt:.1f} s{note}")
 
 
 @episodes_app.command("show")

@@ -231,6 +231,19 @@ def generate_episodes(task: str, seeds: range, per_scene: int, rng_seed: int = 0
     return out
 
 
+def generate_episodes_in_file(task: str, scene_path, per_scene: int, rng_seed: int = 0,
+                              embodiment: Embodiment | None = None) -> list[Episode]:
+    """Episodes in a saved scene (an imported house or mesh); ``scene_id`` is the path, so
+    ``Episode.scene()`` reloads it. SceneError if the file is not a scene."""
+    if task not in TASKS:
+        raise EpisodeError(f"unknown task {task!r}: use one of {', '.join(TASKS)}")
+    scene = Scene.load(scene_path)
+    eps = episodes_for_scene(scene, task, per_scene, np.random.default_rng([rng_seed, TASKS.index(task)]), embodiment or PRESETS["habitat"])
+    for e in eps:
+        e.scene_id, e.seed = str(scene_path), None
+    return eps
+
+
 def episodes_for_scene(scene: Scene, task: str, per_scene: int, rng: np.random.Generator, body: Embodiment) -> list[Episode]:
     world = World(scene, body, Pose2D(0.0, 0.0, 0.0))
     scene_cache(scene)  # keep the scene's grids warm while we sample

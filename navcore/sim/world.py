@@ -173,22 +173,44 @@ class World:
         return grid, {"origin": self.occupancy.origin, "resolution": self.occupancy.resolution, "layout": "row=+y, col=+x"}
 
     # ---------------------------------------------------------------- collisions
-    def collides(self, pose: Pose2D) -> bool:
-        """Does the footprint at ``pose`` overlap a blocked cell?"""
+    def _blocked_samples(self, pose: Pose2D) -> int:
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         fp = self._footprint
         x = pose.x + c * fp[:, 0] - s * fp[:, 1]
         y = pose.y + s * fp[:, 0] + c * fp[:, 1]
-        return bool(self.occupancy.is_blocked(x, y).any())
+        return int(self.occupancy.is_blocked(x, y).sum())
+
+    def collides(self, pose: Pose2D) -> bool:
+        """Does the footprint at ``pose`` overlap a blocked cell?"""
+        return self._blocked_samples(pose) > 0
 
     def _advance(self, poses: list[Pose2D]) -> tuple[Pose2D, bool]:
-        """Walk through intermediate poses; stop before the first that collides."""
+        """Walk through intermediate poses; stop before the first that collides.
+
+        A robot that already overlaps an obstacle (placed there, or a long body
+        started at a bad heading) may take any sub-step that overlaps less, so it
+        can always back out instead of being stuck for good.
+        """
         last = self.pose
+        overlap = self._blocked_samples(last)
         for p in poses:
-            if self.collides(p):
+            n = self._blocked_samples(p)
+            if n > 0 and not (overlap > 0 and n < overlap):
                 return last, True
-            last = p
+            last, overlap = p, n
         return last, False
+
+    def sample_free_pose(self, rng: np.random.Generator | None = None, tries: int = 200) -> Pose2D:
+        """A pose on the main navigable floor where the whole footprint is free (any body shape)."""
+        rng = rng if rng is not None else self.rng
+        for _ in range(tries):
+            x, y = self.nav.sample(rng)
+            yaw0 = float(rng.uniform(-math.pi, math.pi))
+            for k in range(8):
+                pose = Pose2D(x, y, wrap_angle(yaw0 + k * math.pi / 4))
+                if not self.collides(pose):
+                    return pose
+        raise ValueError(f"no collision-free pose for the {self.embodiment.name} body in scene {self.scene.scene_id}")
 
     def _commit(self, new: Pose2D, collided: bool) -> ActResult:
         moved = math.hypot(new.x - self.pose.x, new.y - self.pose.y)
