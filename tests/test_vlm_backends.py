@@ -505,3 +505,30 @@ def test_openai_other_400_keeps_response_format(openai_server):
     assert v.answer == "unknown" and "image too large" in call.error
     assert vlm.use_response_format  # the schema was not the problem
     assert len(openai_server.requests) == 2  # asked once more without it, then gave up
+
+
+def test_breaker_half_open_lets_one_trial_through():
+    from navcore.vlm.resilience import CircuitBreaker
+
+    clock = FakeClock()
+    b = CircuitBreaker(failures=2, cooldown_s=10.0, clock=clock)
+    b.record_failure()
+    assert b.state == "closed" and b.allow()
+    b.record_failure()
+    assert b.state == "open" and not b.allow()
+    clock.t += 10.0
+    assert b.state == "half_open"
+    assert b.allow() and not b.allow()  # one trial at a time
+    b.record_failure()  # the trial failed: open for another cooldown
+    assert b.state == "open" and b.seconds_until_retry() == pytest.approx(10.0)
+    clock.t += 10.0
+    assert b.allow()
+    b.record_success()
+    assert b.state == "closed" and b.allow() and b.allow()
+
+
+def test_a_bad_image_is_a_failed_call_not_a_crash(ollama_server):
+    vlm = OllamaVLM(settings(ollama_server.url))
+    dets, call = vlm.detect(np.zeros((48, 64), np.uint8), CHAIR)  # grey, not RGB
+    assert dets == [] and "bad image" in call.error and not ollama_server.requests
+    assert vlm.available

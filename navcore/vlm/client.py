@@ -153,14 +153,19 @@ class RemoteVLM:
             self._log_once(reason)
             return safe(reason), call
 
+        def refused() -> tuple[T, VLMCall]:
+            wait = self.breaker.seconds_until_retry()
+            return failed(f"backend unavailable: circuit breaker open after {self.breaker.failures} "
+                          f"failed calls (next try in {wait:.0f} s)")
+
+        if self.breaker.is_open:
+            return refused()  # before any image work: an open breaker must cost nothing
         try:
             prepared = [self._prepare(img) for img in images]
         except ValueError as exc:
             return failed(f"bad image for {prompt.prompt_id}: {exc}")
-        if not self.breaker.allow():
-            wait = self.breaker.seconds_until_retry()
-            return failed(f"backend unavailable: circuit breaker open after {self.breaker.failures} "
-                          f"failed calls (next try in {wait:.0f} s)")
+        if not self.breaker.allow():  # half-open: only one trial call at a time
+            return refused()
         with self._sem:
             try:
                 answer = self._send_with_retries(prompt, prepared)
