@@ -421,3 +421,14 @@ def test_real_time_sleeps_the_modelled_latency(truth):
     _, call = vlm.verify_scene(img, TargetProfile("chair"))
     assert call.latency_s == pytest.approx(0.15) and time.perf_counter() - t0 >= 0.15
     assert vlm.model == "sim:custom"
+
+
+def test_reference_image_outlives_the_truths_frame_buffer(truth):
+    vlm = SimulatedVLM(truth, "perfect")
+    goal_img = frame(truth, {1: (200, 100, 440, 420)})
+    profile, _ = vlm.parse_goal(Goal("image", image=goal_img))
+    for _ in range(70):  # more frames than the truth keeps (64): the goal image is evicted
+        view = frame(truth, {9: (300, 0, 400, 200), 1: (0, 0, 100, 200)})
+    assert truth.lookup(goal_img) is None
+    assert vlm.verify_instance(view[0:200, 0:100], profile, goal_image=goal_img)[0].answer == "yes"
+    assert vlm.verify_instance(view[0:200, 300:400], profile, goal_image=goal_img)[0].answer == "no"  # the twin

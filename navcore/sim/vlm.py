@@ -94,6 +94,9 @@ class SimulatedVLM:
         self._lock = threading.Lock()
         self.vocab = Vocabulary.of(truth)
         self._stats_cache: list[tuple[np.ndarray, dict]] = []
+        # The truth keeps only recent frames; a mission's reference image must
+        # stay readable for every stage-2 check, so remember what it showed.
+        self._goal_images: list[tuple[np.ndarray, int]] = []
 
     @property
     def available(self) -> bool:
@@ -186,6 +189,8 @@ class SimulatedVLM:
             ft = self.truth.lookup(image)
             iid = dominant_instance(ft) if ft is not None else None
             obj = self.truth.object(iid) if iid is not None else None
+            if obj is not None:
+                self._goal_images = [(image, obj.instance_id)] + self._goal_images[:3]
             if obj is None:
                 call = self._unknown_image(prompt, 1)
                 return TargetProfile(core="object", description="reference image (unread)"), call
@@ -333,9 +338,7 @@ class SimulatedVLM:
                 return max(c.stage2_wrong_category_accept, c.lookalike_confusion), f"it is a {label_of(obj.category)}"
             return c.stage2_wrong_category_accept, f"it is a {label_of(obj.category)}"
         if goal_image is not None:
-            gt = self.truth.lookup(goal_image)
-            gid = dominant_instance(gt) if gt is not None else None
-            goal_obj = self.truth.object(gid) if gid is not None else None
+            goal_obj = self._goal_object(goal_image)
             if goal_obj is not None:
                 if goal_obj.instance_id == obj.instance_id:
                     return 1.0 - c.stage2_fn, "same object"
@@ -352,6 +355,14 @@ class SimulatedVLM:
         if profile.room and self.truth.room_type(obj.room_id) != canon(profile.room):
             return c.stage2_distractor_accept, f"it is not in the {label_of(canon(profile.room))}"
         return 1.0 - c.stage2_fn, "it matches"
+
+    def _goal_object(self, goal_image: np.ndarray):
+        for img, iid in self._goal_images:
+            if img is goal_image or (img.shape == goal_image.shape and np.array_equal(img, goal_image)):
+                return self.truth.object(iid)
+        gt = self.truth.lookup(goal_image)
+        gid = dominant_instance(gt) if gt is not None else None
+        return self.truth.object(gid) if gid is not None else None
 
     # ---------------------------------------------------------------- waypoints
     def propose_waypoint(self, image: np.ndarray, profile: TargetProfile) -> tuple[tuple[float, float] | None, VLMCall]:
