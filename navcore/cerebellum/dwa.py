@@ -43,7 +43,8 @@ class DWAConfig:
     w_heading: float = 0.3
     w_clearance: float = 0.6
     w_speed: float = 0.2
-    max_points: int = 90  # nearest point per 4 deg sector, as the DRL planner sees them
+    max_points: int = 180  # nearest point per 2 deg sector (the DRL planner pools 4 deg sectors)
+    grid_res: float = 0.04  # m, cell of the local distance field the footprint is checked against
 
 
 class DWA:
@@ -58,6 +59,7 @@ class DWA:
         ws = np.linspace(-w_max, w_max, cfg.w_samples)
         self.targets = np.stack(np.meshgrid(vs, ws, indexing="ij"), -1).reshape(-1, 2)
         self.n_steps = int(np.ceil(cfg.horizon_max / cfg.sim_dt))
+        self._samples: np.ndarray | None = None
 
     def rollouts(self, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Poses (S, T, 3) in the current robot frame, a (S, T) mask of steps inside each horizon, first commands (S, 2)."""
@@ -82,25 +84,45 @@ class DWA:
         mask = (np.arange(1, self.n_steps + 1)[None] * cfg.sim_dt) <= horizon[:, None] + 1e-9
         return poses, mask, first
 
+    def _body_samples(self) -> np.ndarray:
+        """Footprint sample points (K, 2): the perimeter every <= 2 x safety and an interior lattice."""
+        step = 2.0 * self.cfg.safety
+        length, width = self.lf + self.lr, 2 * self.wh
+        nx, ny = max(2, int(np.ceil(length / step)) + 1), max(2, int(np.ceil(width / step)) + 1)
+        xs, ys = np.linspace(-self.lr, self.lf, nx), np.linspace(-self.wh, self.wh, ny)
+        gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        return np.stack([gx.ravel(), gy.ravel()], 1)
+
     def clearance(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """(S, T) distance from the body rectangle at each rollout pose to the nearest point."""
+        """(S, T) approximate distance from the body at each rollout pose to the nearest point.
+
+        The points are rasterised into a robot-centred distance field (cell
+        ``grid_res``) and the footprint samples look it up: ~10x cheaper than
+        rectangle distances to every point, within ~grid_res of them.
+        """
         if len(points) == 0:
             return np.full(poses.shape[:2], np.inf)
-        p = points.astype(np.float32)
-        x, y = poses[..., 0:1].astype(np.float32), poses[..., 1:2].astype(np.float32)
-        c, s = np.cos(poses[..., 2:3]).astype(np.float32), np.sin(poses[..., 2:3]).astype(np.float32)
-        dx = p[:, 0] - x  # (S, T, N), float32: this is the whole cost of DWA
-        dy = p[:, 1] - y
-        rx = c * dx + s * dy
-        ry = c * dy - s * dx
-        # distance to the rectangle [-lr, lf] x [-wh, wh], negative inside (as world.point_rect_distance)
-        ex = np.maximum(np.maximum(-self.lr - rx, rx - self.lf), 0.0)
-        ey = np.maximum(np.abs(ry) - self.wh, 0.0)
-        out = np.sqrt(ex * ex + ey * ey)
-        inside = (ex == 0) & (ey == 0)
-        if inside.any():
-            out = np.where(inside, -np.minimum(np.minimum(rx + self.lr, self.lf - rx), self.wh - np.abs(ry)), out)
-        return out.min(axis=-1)
+        import cv2
+
+        res = self.cfg.grid_res
+        half = float(np.abs(poses[..., :2]).max()) + max(self.lf, self.lr, self.wh) + self.cfg.clearance_cap + 2 * res
+        n = int(np.ceil(2 * half / res))
+        ij = np.floor((points + half) / res).astype(np.int64)
+        ok = (ij >= 0).all(1) & (ij < n).all(1)
+        free = np.ones((n, n), np.uint8)
+        free[ij[ok, 1], ij[ok, 0]] = 0
+        if free.all():
+            return np.full(poses.shape[:2], np.inf)
+        dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * res - 0.5 * res
+        if self._samples is None:
+            self._samples = self._body_samples()
+        bx, by = self._samples[:, 0], self._samples[:, 1]
+        x, y, th = poses[..., 0:1], poses[..., 1:2], poses[..., 2:3]
+        c, s = np.cos(th), np.sin(th)
+        wx, wy = x + c * bx - s * by, y + s * bx + c * by  # (S, T, K)
+        j = np.clip(((wx + half) / res).astype(np.int64), 0, n - 1)
+        i = np.clip(((wy + half) / res).astype(np.int64), 0, n - 1)
+        return dist[i, j].min(axis=-1)
 
     def plan(self, points: np.ndarray, goal: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Robot-frame obstacle points (N, 2), robot-frame goal (2,), current (v, w) -> command (v, w)."""
@@ -120,6 +142,10 @@ class DWA:
                  + cfg.w_clearance * np.minimum(clear, cfg.clearance_cap)
                  + cfg.w_speed * self.targets[:, 0] / self.limits[0])
         ok = clear > cfg.safety
+        # standing still is never the answer while anything else is safe: it is DWA's classic trap
+        parked = (self.targets[:, 0] == 0.0) & (self.targets[:, 1] == 0.0)
+        if (ok & ~parked).any():
+            ok &= ~parked
         if not ok.any():
             # boxed in: turn in place toward the freer side if that is safe, else brake
             turn = self.targets[:, 0] == 0.0

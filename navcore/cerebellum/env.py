@@ -336,7 +336,7 @@ class NavEnv:
 
 def stage_sampler(curriculum, stages: tuple[MapSpec, ...], body_range, dynamic_prob: float = 0.5,
                   episode: EpisodeConfig = EpisodeConfig(), fixed_stage: int | None = None,
-                  map_rng_salt: int | None = None) -> Sampler:
+                  map_cells: int = 256) -> Sampler:
     """The trainer's sampler: group round-robin over envs, stage from the curriculum, a fresh map each time."""
     from navcore.cerebellum.curriculum import sample_body
     from navcore.cerebellum.maps import procedural_map
@@ -346,7 +346,7 @@ def stage_sampler(curriculum, stages: tuple[MapSpec, ...], body_range, dynamic_p
         stage = fixed_stage if fixed_stage is not None else curriculum.pick_stage(group, rng)
         body = sample_body(rng, group, body_range)
         spec = stages[stage]
-        grid = procedural_map(rng, spec, 2 * body[2])
+        grid = procedural_map(rng, spec, 2 * body[2], n=map_cells)
         fov = 360.0 if rng.random() >= episode.fov_random_prob else float(rng.uniform(*episode.fov_deg))
         direct = grid.name == "room" and rng.random() < episode.direct_prob
         return EpisodeSpec(grid, body, stage, group, bool(rng.random() < dynamic_prob), spec.people, fov, direct,

@@ -22,6 +22,7 @@ from torch import nn
 from navcore.cerebellum.curriculum import STAGES, BodyRange, Curriculum
 from navcore.cerebellum.env import EpisodeConfig, NavEnv, Outcome, stage_sampler
 from navcore.cerebellum.features import N_SECTORS, STATE_DIM
+from navcore.cerebellum.maps import MAP_SIZE_CELLS
 from navcore.cerebellum.policy import Actor, NetConfig, PointEncoder, TwinCritic, export_actor
 
 EVAL_SEED = 7_000_003  # held-out maps: the eval env's own stream, never the trainer's
@@ -46,6 +47,7 @@ class TrainConfig:
     eval_stage: int = len(STAGES) - 1  # evaluate on the hardest stage
     checkpoint_every: int = 25_000
     log_every_s: float = 30.0
+    map_cells: int = MAP_SIZE_CELLS  # procedural maps are map_cells x map_cells at 0.05 m (smaller only for smoke runs)
     net: NetConfig = field(default_factory=NetConfig)
 
 
@@ -105,7 +107,8 @@ class SAC:
             return torch.tanh(self.actor(feat, s)[0]).numpy()
         return self.actor.sample(feat, s)[0].numpy()
 
-    def update(self, b: dict[str, torch.Tensor]) -> dict[str, float]:
+    def critic_loss(self, b: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Soft TD loss of both critics on a batch; also returns the encoder features and Q1."""
         cfg, alpha = self.cfg, self.log_alpha.exp().detach()
         with torch.no_grad():
             nfeat = self.encoder_t(b["nphi"], b["nd"], _dims(b["nstate"]))
@@ -114,7 +117,11 @@ class SAC:
             target = b["reward"] + cfg.gamma * (1.0 - b["done"]) * (torch.min(q1t, q2t) - alpha * nlogp)
         feat = self.encoder(b["phi"], b["d"], _dims(b["state"]))
         q1, q2 = self.critic(feat, b["state"], b["action"])
-        q_loss = nn.functional.mse_loss(q1, target) + nn.functional.mse_loss(q2, target)
+        return nn.functional.mse_loss(q1, target) + nn.functional.mse_loss(q2, target), feat, q1
+
+    def update(self, b: dict[str, torch.Tensor]) -> dict[str, float]:
+        cfg, alpha = self.cfg, self.log_alpha.exp().detach()
+        q_loss, feat, q1 = self.critic_loss(b)
         self.q_opt.zero_grad(set_to_none=True)
         q_loss.backward()
         self.q_opt.step()
@@ -282,8 +289,9 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
         log, step, wall0 = d["log"], d["step"], d["wall"]
         rng.bit_generator.state = d["rng"]
         torch.set_rng_state(d["torch_rng"])
-    env = NavEnv(cfg.n_envs, stage_sampler(curriculum, STAGES, BodyRange(), cfg.dynamic_prob, EpisodeConfig()),
-                 seed=cfg.seed + 2 + step)
+    env = NavEnv(cfg.n_envs, stage_sampler(curriculum, STAGES, BodyRange(), cfg.dynamic_prob, EpisodeConfig(),
+                                           map_cells=cfg.map_cells),
+                 seed=cfg.seed + 2 + step, grid_shape=(cfg.map_cells, cfg.map_cells))
     replay = Replay(cfg.buffer_size, N_SECTORS, STATE_DIM)
     tally = Tally(curriculum.n_groups)
     obs = env.reset()

@@ -1,0 +1,88 @@
+"""fsunav cerebellum bench / train from the command line: results JSON, real floor plans, bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from app.cli import cli
+from navcore.cerebellum.bench import run_bench
+from navcore.cerebellum.maps import load_rosmap
+from navcore.cerebellum.policy import Actor, NetConfig, PointEncoder, export_actor
+from navcore.embodiment import Embodiment, EmbodimentError, parse_body
+
+REPO = Path(__file__).resolve().parents[1]
+FLOORPLANS = REPO.parent / "shared" / "data" / "floorplans"
+KEYS = ("planner", "robot", "episodes", "success_rate", "collision_rate", "timeout_rate", "mean_time_to_goal_s",
+        "mean_path_length", "step_latency_ms_p50", "step_latency_ms_p99")
+runner = CliRunner()
+
+
+def test_bench_writes_the_result_json(tmp_path):
+    out = tmp_path / "b.json"
+    r = runner.invoke(cli, ["cerebellum", "bench", "--planner", "straight", "--robot", "0.9x0.6", "--maps", "procedural:0:2",
+                            "--episodes", "3", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    d = json.loads(out.read_text())
+    for k in KEYS:
+        assert k in d, k
+    assert d["episodes"] == 3 and d["robot"] == "0.9x0.6"
+    assert d["success_rate"] + d["collision_rate"] + d["timeout_rate"] == pytest.approx(1.0)
+    assert all(3.0 <= e["geodesic"] <= 10.0 for e in d["episode_results"])
+
+
+def test_same_episodes_for_every_planner(tmp_path):
+    cfg = NetConfig()
+    export_actor(PointEncoder(cfg), Actor(cfg), tmp_path / "w.npz", cfg)
+    a = run_bench("straight", "go2", "procedural:3:5", 4, seed=2)
+    b = run_bench("drl", "go2", "procedural:3:5", 4, seed=2, weights=tmp_path / "w.npz")
+    assert [e["geodesic"] for e in a["episode_results"]] == [e["geodesic"] for e in b["episode_results"]]
+
+
+@pytest.mark.skipif(not FLOORPLANS.is_dir(), reason="shared floor plans not present (outside CI)")
+def test_bench_on_a_real_floor_plan():
+    grid = load_rosmap(FLOORPLANS / "17DRP5sb8fy.yaml")
+    assert grid.res == pytest.approx(0.05) and (~grid.occ).sum() > 1000
+    d = run_bench("dwa", "g1", f"rosmap:{FLOORPLANS / '17DRP5sb8fy.yaml'}", 2, dynamic=True)
+    assert d["episodes"] == 2 and d["step_latency_ms_p50"] > 0
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--robot", "0x0.5"], "length and width must be positive"),
+        (["--robot", "-1x0.5"], "unknown robot"),
+        (["--robot", "tank"], "unknown robot"),
+        (["--robot", "9x0.5"], "larger than 5 m"),
+        (["--planner", "teb"], "unknown planner"),
+        (["--maps", "procedural:5:2"], "need 0 <= A < B"),
+        (["--maps", "procedural:x"], "use procedural:A:B"),
+        (["--maps", "rosmap:/nonexistent/map.yaml"], "does not exist"),
+        (["--maps", "mesh:foo"], "use procedural:A:B or rosmap"),
+        (["--episodes", "0"], "--episodes must be positive"),
+    ],
+)
+def test_bad_input_is_one_clear_line(tmp_path, args, message):
+    r = runner.invoke(cli, ["cerebellum", "bench", "--planner", "straight", "--episodes", "1", "--out", str(tmp_path / "x.json"), *args])
+    assert r.exit_code == 2
+    assert message in r.output
+    assert "Traceback" not in r.output
+
+
+def test_bad_body_specs_rejected_with_reasons():
+    with pytest.raises(EmbodimentError, match="v_max must be positive"):
+        parse_body("0.9x0.6", v_max=0.0)
+    with pytest.raises(EmbodimentError, match="l_front must be a positive length"):
+        Embodiment("x", -0.1, 0.2, 0.3, 1.0, 1.0, 1.0, 1.0)
+    with pytest.raises(EmbodimentError, match="a_w_max must be positive"):
+        parse_body("go2", a_w_max=-1.0)
+
+
+def test_train_resume_without_checkpoint_is_a_clear_error(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "app.cli", "cerebellum", "train", "--steps", "10", "--out", str(tmp_path / "none"), "--resume"],
+                       capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert p.returncode == 2
+    assert "no checkpoint" in p.stderr and "Traceback" not in p.stderr

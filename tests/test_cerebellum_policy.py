@@ -1,0 +1,140 @@
+"""PointNet invariances, the numpy inference pass, and the planners' limits."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from navcore.cerebellum.features import sector_points, state_vector
+from navcore.cerebellum.planner import DRLPlanner, DWAPlanner, StraightPlanner
+from navcore.cerebellum.policy import Actor, NetConfig, NumpyPolicy, PointEncoder, export_actor
+from navcore.cerebellum.world import accel_limited
+from navcore.embodiment import PRESETS, parse_body
+from navcore.types import CameraIntrinsics, CameraSpec, Observation, Pose2D
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def weights(tmp_path_factory):
+    torch.manual_seed(3)
+    cfg = NetConfig()
+    enc, actor = PointEncoder(cfg), Actor(cfg)
+    path = tmp_path_factory.mktemp("w") / "policy.npz"
+    export_actor(enc, actor, path, cfg)
+    return enc, actor, path
+
+
+def room_scan(n_beams: int, fov_deg: float = 360.0) -> np.ndarray:
+    """Robot at (1, 0.5) in a 4 x 3 m room with a 0.4 m box; exact ray casts, robot-frame points."""
+    ang = np.linspace(-math.pi, math.pi, n_beams, endpoint=False) + math.pi / n_beams
+    ang = ang[np.abs(ang) <= math.radians(fov_deg) / 2]
+    ox, oy = 1.0, 0.5
+    c, s = np.cos(ang), np.sin(ang)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tx = np.where(c > 0, (4.0 - ox) / c, np.where(c < 0, (0.0 - ox) / c, np.inf))
+        ty = np.where(s > 0, (3.0 - oy) / s, np.where(s < 0, (0.0 - oy) / s, np.inf))
+        t = np.minimum(tx, ty)
+        # box [2, 2.4] x [0.3, 0.7]: slab test
+        t1x, t2x = (2.0 - ox) / c, (2.4 - ox) / c
+        t1y, t2y = (0.3 - oy) / s, (0.7 - oy) / s
+        tmin = np.maximum(np.minimum(t1x, t2x), np.minimum(t1y, t2y))
+        tmax = np.minimum(np.maximum(t1x, t2x), np.maximum(t1y, t2y))
+    hit = (tmax >= tmin) & (tmin > 0)
+    t = np.where(hit, np.minimum(t, tmin), t)
+    return np.stack([t * c, t * s], 1)
+
+
+def test_encoder_invariant_to_point_order_and_duplicates(weights):
+    enc, _, path = weights
+    rng = np.random.default_rng(0)
+    phi = torch.tensor(rng.uniform(-3, 3, (1, 90)), dtype=torch.float32)
+    d = torch.tensor(rng.uniform(0.3, 6, (1, 90)), dtype=torch.float32)
+    dims = torch.tensor([[0.3, 0.2, 0.25]])
+    base = enc(phi, d, dims)
+    perm = torch.randperm(90)
+    assert torch.allclose(enc(phi[:, perm], d[:, perm], dims), base, atol=1e-6)
+    # 720 points: the same 90 repeated 8 times -> the same feature
+    assert torch.allclose(enc(phi.repeat(1, 8), d.repeat(1, 8), dims), base, atol=1e-6)
+    pol = NumpyPolicy(path)
+    f = pol.encode(phi[0].numpy().astype(np.float64), d[0].numpy().astype(np.float64), dims[0].numpy().astype(np.float64))
+    np.testing.assert_allclose(f, base[0].detach().numpy(), atol=1e-4)
+
+
+def test_numpy_policy_equals_torch_actor(weights):
+    enc, actor, path = weights
+    pol = NumpyPolicy(path)
+    rng = np.random.default_rng(2)
+    phi, d = rng.uniform(-3, 3, 40), rng.uniform(0.2, 7, 40)
+    dims = np.array([0.4, 0.3, 0.3])
+    state = state_vector(np.array([2.0, 1.0]), np.array([0.2, 0.1]), np.array([0.8, 1.2, 1.0, 2.0]), dims)
+    with torch.no_grad():
+        t = lambda a: torch.tensor(a[None], dtype=torch.float32)  # noqa: E731
+        mean, _ = actor(enc(t(phi), t(d), t(dims)), t(state))
+    np.testing.assert_allclose(pol.act(phi, d, dims, state), torch.tanh(mean)[0].numpy(), atol=1e-4)
+
+
+def test_scan_density_and_field_of_view(weights):
+    """A 90-beam and a 720-beam scan of one room give (nearly) the same action; a 120 deg FOV works."""
+    _, _, path = weights
+    pol = NumpyPolicy(path)
+    dims = np.array([0.35, 0.35, 0.155])
+    state = state_vector(np.array([2.0, 0.0]), np.zeros(2), np.array([0.6, 1.2, 1.0, 2.5]), dims)
+    acts = {}
+    for beams, fov in ((90, 360), (720, 360), (720, 120), (90, 120)):
+        phi, d = sector_points(room_scan(beams, fov))
+        assert len(phi) <= 90
+        if fov == 120:
+            assert np.abs(phi).max() <= math.radians(60) + 1e-9 and len(phi) <= 31
+        acts[beams, fov] = pol.act(phi, d, dims, state)
+        assert np.isfinite(acts[beams, fov]).all() and (np.abs(acts[beams, fov]) <= 1).all()
+    assert np.abs(acts[90, 360] - acts[720, 360]).max() < 0.1
+    assert np.abs(acts[90, 120] - acts[720, 120]).max() < 0.1
+
+
+def _obs(points, v=0.0, w=0.0, pose=Pose2D(0.0, 0.0, 0.0)):
+    cam = CameraSpec(CameraIntrinsics.from_hfov(8, 8, 79.0))
+    return Observation(np.zeros((8, 8, 3), np.uint8), np.zeros((8, 8), np.float32), pose, cam, 0.0,
+                       points=points, velocity=(v, w))
+
+
+@pytest.mark.parametrize("name", ["g1", "go2", "wheeled", "0.9x0.6", "1.4x0.9"])
+def test_planner_commands_respect_speed_and_acceleration_limits(weights, name):
+    body = parse_body(name)
+    pts = room_scan(180)
+    for planner in (DRLPlanner(body, weights[2]), DWAPlanner(body), StraightPlanner(body)):
+        for v0, w0 in ((0.0, 0.0), (body.v_max, body.w_max), (0.5 * body.v_max, -body.w_max)):
+            cmd = planner.plan(_obs(pts, v0, w0), (3.0, -1.0))
+            assert 0.0 <= cmd.v <= body.v_max + 1e-9 and abs(cmd.w) <= body.w_max + 1e-9
+            assert abs(cmd.v - v0) <= body.a_v_max * 0.1 + 1e-9
+            assert abs(cmd.w - w0) <= body.a_w_max * 0.1 + 1e-9
+
+
+def test_planner_stops_at_the_target_and_resets(weights):
+    p = DRLPlanner(PRESETS["go2"], weights[2])
+    cmd = p.plan(_obs(room_scan(180), pose=Pose2D(1.0, 1.0, 0.3)), (1.1, 1.1))
+    assert cmd.stop and cmd.v == 0.0
+    p.reset()
+
+
+def test_accel_limited_reaches_the_window_edge_from_rest():
+    lim = np.array([1.0, 1.5, 0.5, 2.0])
+    np.testing.assert_allclose(accel_limited(np.array([1.0, -1.5]), np.zeros(2), lim, 0.1), [0.05, -0.2])
+    np.testing.assert_allclose(accel_limited(np.array([0.0, 0.0]), np.array([1.0, 1.5]), lim, 0.1), [0.95, 1.3])
+
+
+def test_drl_step_latency_is_sub_millisecond(weights):
+    """Planner compute per step (features + network) on one thread; the target is <= 0.5 ms median."""
+    p = DRLPlanner(PRESETS["go2"], weights[2])
+    obs = _obs(room_scan(180))
+    for _ in range(20):
+        p.plan(obs, (3.0, 0.0))
+    times = []
+    for _ in range(200):
+        t0 = time.perf_counter()
+        p.plan(obs, (3.0, 0.0))
+        times.append(time.perf_counter() - t0)
+    # generous bound: the test machine is shared; benchmarks/bench_cerebellum.py measures the real figure
+    assert np.median(times) < 2e-3

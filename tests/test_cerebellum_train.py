@@ -1,0 +1,60 @@
+"""Smoke training: the SAC losses go down, a run writes its artefacts, resumes and is reproducible."""
+
+import json
+
+import numpy as np
+import torch
+
+from navcore.cerebellum.curriculum import STAGES, BodyRange, Curriculum
+from navcore.cerebellum.env import NavEnv, stage_sampler
+from navcore.cerebellum.features import N_SECTORS, STATE_DIM
+from navcore.cerebellum.policy import NumpyPolicy
+from navcore.cerebellum.train import SAC, Replay, TrainConfig, train
+
+SMALL = dict(n_envs=8, map_cells=128, learning_starts=160, updates_per_step=2, batch_size=64, buffer_size=5000,
+             log_every_s=0.0, eval_every=10**9, checkpoint_every=10**9)
+
+
+def test_critic_loss_goes_down_on_collected_experience():
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    cfg = TrainConfig(**SMALL)
+    env = NavEnv(8, stage_sampler(Curriculum(), STAGES, BodyRange(), 0.5, map_cells=128), seed=0, grid_shape=(128, 128))
+    rng = np.random.default_rng(0)
+    replay = Replay(2000, N_SECTORS, STATE_DIM)
+    obs = env.reset()
+    for _ in range(120):
+        a = rng.uniform(-1, 1, (8, 2)).astype(np.float32)
+        nobs, r, term, _, final, _ = env.step(a)
+        replay.add(obs, a, r, final, term.astype(np.float32))
+        obs = nobs
+    agent = SAC(cfg)
+    probe = replay.sample(np.random.default_rng(1), 512)
+    with torch.no_grad():
+        before = float(agent.critic_loss(probe)[0])
+    for _ in range(250):
+        agent.update(replay.sample(rng, 64))
+    with torch.no_grad():
+        after = float(agent.critic_loss(probe)[0])
+    assert after < 0.5 * before, (before, after)
+
+
+def test_smoke_run_writes_artefacts_resumes_and_repeats(tmp_path):
+    cfg = TrainConfig(total_steps=8 * 40, seed=5, **SMALL)
+    log = train(cfg, tmp_path / "a", quiet=True)
+    for name in ("checkpoint.pt", "policy.npz", "card.json", "learning_curve.png", "train_log.json"):
+        assert (tmp_path / "a" / name).is_file(), name
+    card = json.loads((tmp_path / "a" / "card.json").read_text())
+    assert card["training_steps"] == 320 and card["seed"] == 5
+    assert set(card["final_stage_per_group"]) == {"0", "1", "2", "3"}
+    NumpyPolicy(tmp_path / "a" / "policy.npz")  # loads for inference
+    # the same seed gives the same run
+    log_b = train(cfg, tmp_path / "b", quiet=True)
+    qa = [r.get("q_loss") for r in log["rows"]]
+    qb = [r.get("q_loss") for r in log_b["rows"]]
+    assert qa == qb
+    # resume continues from the checkpoint's step
+    cfg2 = TrainConfig(total_steps=8 * 60, seed=5, **SMALL)
+    log2 = train(cfg2, tmp_path / "a", resume=True, quiet=True)
+    assert log2["rows"][-1]["step"] == 480
+    assert json.loads((tmp_path / "a" / "card.json").read_text())["training_steps"] == 480
