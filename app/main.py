@@ -26,7 +26,8 @@ def effective_source(settings: Settings) -> str:
     return settings.source
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
+def create_app(settings: Settings | None = None, announce: bool = False) -> FastAPI:
+    """The console app; ``announce`` prints its URLs once it is up (for ``fsunav serve``)."""
     settings = settings or Settings()
 
     @asynccontextmanager
@@ -50,6 +51,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
         app.state.store, app.state.runner, app.state.live = store, runner, live
         runner.start()
+        if announce:
+            shown = "localhost" if settings.host in ("127.0.0.1", "0.0.0.0") else settings.host
+            print(f"FSUNav console: http://{shown}:{settings.port}/   (API /api/v1, docs /docs)", file=sys.stderr)
+            if live is not None:
+                print(f"3-D scene: http://{shown}:{live.live_port}/   replay: http://{shown}:{live.replay_port}/",
+                      file=sys.stderr)
+            print(f"data: {settings.data_dir.resolve()} · missions run on: {app.state.source}", file=sys.stderr)
         try:
             yield
         finally:

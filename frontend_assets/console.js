@@ -31,6 +31,7 @@ async function uploadImage(file) {
   state.imageId = null;
   const preview = $("image-preview");
   preview.src = URL.createObjectURL(file); preview.hidden = false;
+  $("image-info").textContent = "";
   const form = new FormData(); form.append("file", file);
   try {
     const res = await api("/goal-images", { method: "POST", body: form });
@@ -40,6 +41,29 @@ async function uploadImage(file) {
     $("form-error").textContent = "Image refused: " + e.message;
     preview.hidden = true;
   }
+}
+
+function chosenSeed() {
+  const seed = $("seed").value.trim();
+  if (seed !== "") return Number(seed);
+  const m = /^seed-(\d+)$/.exec($("scene").value);
+  return m ? Number(m[1]) : null;
+}
+
+let shots = 0;
+async function shoot(again) {
+  $("form-error").textContent = ""; $("image-info").textContent = "taking a picture…";
+  const seed = chosenSeed();
+  if (seed === null) { $("form-error").textContent = "Pictures can be taken in procedural scenes (a seed) only."; $("image-info").textContent = ""; return; }
+  shots = again ? shots + 1 : 0;
+  try {
+    const res = await api("/goal-images/sample", { method: "POST", json: { seed, pick: shots } });
+    state.imageId = res.image_id;
+    const preview = $("image-preview");
+    preview.src = `${API}/goal-images/${res.image_id}`; preview.hidden = false;
+    $("image-info").textContent = `a ${res.category} in house ${res.scene_seed} (${res.width}x${res.height} px)`;
+    $("shoot-again").hidden = false;
+  } catch (e) { $("form-error").textContent = e.message; $("image-info").textContent = ""; }
 }
 
 async function submit(ev) {
@@ -122,6 +146,8 @@ async function init() {
   setupTabs();
   $("goal-form").addEventListener("submit", submit);
   $("image-file").addEventListener("change", (e) => e.target.files[0] && uploadImage(e.target.files[0]));
+  $("shoot").addEventListener("click", () => shoot(false));
+  $("shoot-again").addEventListener("click", () => shoot(true));
   for (const v of ["pause", "resume", "cancel", "stop"]) $(v).addEventListener("click", () => control(v));
   renderMetrics($("metrics"), state.metrics);
   const [vocab, scenes] = await Promise.all([api("/vocabulary").catch(() => ({ categories: [] })), api("/scenes").catch(() => ({ items: [] }))]);

@@ -74,3 +74,4 @@ class ArtifactRow(Base):
     height: Mapped[int | None] = mapped_column(Integer, nullable=True)
     mission_id: Mapped[str | None] = mapped_column(String(40), nullable=True)
     created_at: Mapped[float] = mapped_column(Float)
+    meta: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)  # revision 0002

@@ -67,6 +67,7 @@ class ArtifactRecord:
     width: int | None
     height: int | None
     mission_id: str | None
+    meta: dict[str, Any] | None = None
 
 
 @dataclass
@@ -104,7 +105,7 @@ def _record(row: MissionRow) -> MissionRecord:
 
 
 def _artifact(row: ArtifactRow) -> ArtifactRecord:
-    return ArtifactRecord(row.sha256, row.media_type, row.kind, row.size, row.width, row.height, row.mission_id)
+    return ArtifactRecord(row.sha256, row.media_type, row.kind, row.size, row.width, row.height, row.mission_id, row.meta)
 
 
 def _event(row: EventRow) -> Event:
@@ -314,11 +315,11 @@ class Store:
 
     def put_blob(
         self, data: bytes, *, kind: str, mission_id: str | None = None, width: int | None = None,
-        height: int | None = None, media_type: str | None = None,
+        height: int | None = None, media_type: str | None = None, meta: dict[str, Any] | None = None,
     ) -> ArtifactRecord:
         sha = sha256_hex(data)
         self._write_blob_file(sha, data)
-        rec = ArtifactRecord(sha, media_type or media_type_of(data), kind, len(data), width, height, mission_id)
+        rec = ArtifactRecord(sha, media_type or media_type_of(data), kind, len(data), width, height, mission_id, meta)
         with self._write_lock, self._session() as s, s.begin():
             exists = s.scalar(
                 select(ArtifactRow.pk).where(ArtifactRow.sha256 == sha, ArtifactRow.kind == kind,
@@ -327,7 +328,9 @@ class Store:
             )
             if exists is None:
                 s.add(ArtifactRow(sha256=sha, media_type=rec.media_type, kind=kind, size=len(data), width=width,
-                                  height=height, mission_id=mission_id, created_at=time.time()))
+                                  height=height, mission_id=mission_id, created_at=time.time(), meta=meta))
+            elif meta is not None:
+                s.execute(update(ArtifactRow).where(ArtifactRow.pk == exists).values(meta=meta))
         return rec
 
     def artifact(self, sha: str, *, mission_id: str | None = None, kind: str | None = None) -> ArtifactRecord | None:

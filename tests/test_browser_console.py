@@ -118,7 +118,14 @@ def test_image_goal_from_the_page_with_keyboard_tabs(console, tmp_path):
     with page.expect_response(lambda r: r.url.endswith("/api/v1/goal-images") and r.status == 201):
         page.set_input_files("#image-file", str(good))
     assert page.is_visible("#image-preview")
-    page.fill("#max-steps", "40")  # this picture is of no object in the house: keep the search short
+    if navigator_available():
+        # a real photo of nothing in the house would only fail; let the simulator take one in house 1
+        page.select_option("#scene", "seed-1")
+        with page.expect_response(lambda r: r.url.endswith("/goal-images/sample") and r.status == 201):
+            page.click("#shoot")
+        page.wait_for_selector("#image-info:has-text('in house 1')")
+    else:
+        page.fill("#max-steps", "40")
     page.click("#start")
     page.wait_for_selector("#log li", timeout=60_000)
     status = wait_finished(page)

@@ -25,7 +25,7 @@ def test_migrations_build_exactly_the_models_schema(tmp_path):
         diff = compare_metadata(MigrationContext.configure(conn), Base.metadata)
         version = conn.exec_driver_sql("select version_num from alembic_version").scalar()
     assert diff == [], f"models and migrations disagree: {diff}"
-    assert version == "0001"
+    assert version == "0002"
     Store(tmp_path).close()  # running the migrations again is a no-op
     con = sqlite3.connect(tmp_path / "fsunav.db")
     assert con.execute("pragma journal_mode").fetchone()[0] == "wal"

@@ -12,7 +12,8 @@ from PIL import Image, UnidentifiedImageError
 
 from app.api.deps import Auth, StoreDep
 from app.api.errors import ApiProblem
-from app.api.schemas import GoalImageOut
+from app.api.schemas import GoalImageOut, GoalShotIn
+from missions.goalshots import GoalShotError, take_goal_shot
 
 router = APIRouter(prefix="/goal-images", tags=["goal images"])
 
@@ -60,6 +61,20 @@ async def upload(store: StoreDep, file: Annotated[UploadFile, File(description="
         data = buf.getvalue()
     art = store.put_blob(data, kind="goal_image", width=w, height=h)
     return GoalImageOut(image_id=art.sha256, sha256=art.sha256, width=w, height=h, media_type=art.media_type)
+
+
+@router.post("/sample", status_code=201, response_model=GoalImageOut, dependencies=[Auth],
+             summary="Take a goal picture of an object inside a simulated house (for image goals in the simulator)")
+def sample(body: GoalShotIn, store: StoreDep) -> GoalImageOut:
+    try:
+        png, shot, (w, h) = take_goal_shot(body.seed, body.category, body.pick)
+    except GoalShotError as exc:
+        raise ApiProblem(422, str(exc)) from None
+    except ImportError:
+        raise ApiProblem(503, "the embedded simulator is not installed on this server") from None
+    art = store.put_blob(png, kind="goal_image", width=w, height=h, meta=shot.meta())
+    return GoalImageOut(image_id=art.sha256, sha256=art.sha256, width=w, height=h, media_type=art.media_type,
+                        scene_seed=shot.seed, category=shot.category)
 
 
 @router.get("/{image_id}", response_class=Response, summary="An uploaded goal image",

@@ -170,6 +170,14 @@ class GoalImageOut(BaseModel):
     width: int
     height: int
     media_type: str
+    scene_seed: int | None = Field(None, description="for pictures taken in a simulated house: its seed")
+    category: str | None = Field(None, description="for pictures taken in a simulated house: what they show")
+
+
+class GoalShotIn(Strict):
+    seed: int = Field(..., ge=0, le=2**31 - 1, description="the house to take the picture in")
+    category: str | None = Field(None, max_length=100, description="what to photograph; any object when omitted")
+    pick: int = Field(0, ge=0, le=1000, description="another picture: a different instance / viewpoint")
 
 
 class SceneOut(BaseModel):

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from pydantic import ValidationError
 
-from app.commands._common import fail, info
+from app.commands._common import fail
 
 
 def _port_free(host: str, port: int) -> bool:
@@ -62,15 +62,5 @@ def serve_command(
 
     from app.main import create_app
 
-    app = create_app(settings)
-
-    @app.on_event("startup")
-    async def _announce() -> None:
-        live = app.state.live
-        shown = "localhost" if settings.host in ("127.0.0.1", "0.0.0.0") else settings.host
-        info(f"FSUNav console: http://{shown}:{settings.port}/  (API: /api/v1, docs: /docs)")
-        if live is not None:
-            info(f"3-D scene: http://{shown}:{live.live_port}/  replay: http://{shown}:{live.replay_port}/")
-        info(f"data: {settings.data_dir.resolve()}  missions run on: {app.state.source}")
-
+    app = create_app(settings, announce=True)
     uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning")
