@@ -4,7 +4,9 @@
 
 Targets (issue 2): median render at 640x480 <= 50 ms on one core; a world step
 without rendering < 1 ms. Everything runs single-threaded (open3d nthreads=1);
-the load average is printed because on a shared machine it moves the numbers.
+the load average is printed because on a shared machine it moves the numbers,
+and render CPU time (time.process_time) is given beside wall time: with more
+runnable processes than cores, wall time includes waiting for a core.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ def main() -> None:
     from navcore.embodiment import PRESETS
     from navcore.sim.episodes import TASKS, generate_episodes
     from navcore.sim.generate import generate_house
-    from navcore.sim.render import RenderConfig, Renderer
+    from navcore.sim.render import RenderConfig, Renderer, camera_rotation
     from navcore.sim.world import World
     from navcore.types import DiscreteAction, Pose2D
 
@@ -49,7 +51,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
 
     # ---- rendering at 640x480 from random navigable poses in several houses
-    render_t, exact_t, cast_t, build_t, tris, recast = [], [], [], [], [], []
+    render_t, render_cpu, exact_t, cast_t, build_t, tris, recast = [], [], [], [], [], [], []
     for seed in range(args.houses):
         scene = generate_house(seed)
         t = time.perf_counter()
@@ -62,18 +64,20 @@ def main() -> None:
         r.render(poses[0], cam)  # warm the per-camera ray cache
         exact.render(poses[0], cam)
         for pose in poses:  # the default (adaptive) renderer
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             r.render(pose, cam)
             render_t.append(time.perf_counter() - t)
+            render_cpu.append(time.process_time() - c)
             recast.append(r.last_recast_fraction)
         for pose in poses:  # one ray per pixel, for comparison
             t = time.perf_counter()
             exact.render(pose, cam)
             exact_t.append(time.perf_counter() - t)
-        buf = exact._camera_rays(cam.intrinsics)["buf"]
+        rot, origin = camera_rotation(poses[0], cam)
+        rays = exact.rays_for(exact._camera_rays(cam.intrinsics), None, rot, origin)
         for _ in poses:  # open3d's cast of all 307k rays alone
             t = time.perf_counter()
-            exact.cast(buf)
+            exact.cast(rays)
             cast_t.append(time.perf_counter() - t)
 
     # ---- world steps without rendering
@@ -120,6 +124,9 @@ def main() -> None:
         "machine": {"cpu_count": os.cpu_count(), "python": platform.python_version(),
                     "loadavg_before": [round(v, 2) for v in load_before], "loadavg_after": [round(v, 2) for v in os.getloadavg()]},
         "render_640x480": {**render, "target_ms": 50.0, "meets_target": render["median_ms"] <= 50.0,
+                           # CPU time of this process per frame: the one-core cost when other
+                           # processes share the cores (wall time then includes waiting)
+                           "cpu_time": _ms(render_cpu),
                            "rays_cast_fraction_median": round(statistics.median(recast), 3),
                            "one_ray_per_pixel": _ms(exact_t), "open3d_cast_307k_rays": _ms(cast_t),
                            "triangles_median": int(statistics.median(tris)),

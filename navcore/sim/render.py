@@ -148,16 +148,32 @@ class Renderer:
                 "mat32": self.soup.material.astype(np.int32)}
 
     def _camera_rays(self, intr: CameraIntrinsics) -> dict[str, np.ndarray]:
-        """Per-camera cache: camera-frame ray components, 1/|ray|, and a reusable ray buffer."""
+        """Per-camera cache: camera-frame ray components (z = 1), 1/|ray|, the adaptive sample grid."""
         cached = self._ray_cache.get(intr)
         if cached is None:
             us, vs = np.meshgrid(np.arange(intr.width, dtype=np.float32) + 0.5, np.arange(intr.height, dtype=np.float32) + 0.5)
             rx = ((us - intr.cx) / intr.fx).ravel().astype(np.float32)
             ry = ((vs - intr.cy) / intr.fy).ravel().astype(np.float32)
             inv = (1.0 / np.sqrt(rx * rx + ry * ry + 1.0)).astype(np.float32)
-            cached = {"rx": rx, "ry": ry, "inv_norm": inv, "buf": np.empty((rx.size, 6), np.float32)}
+            h, w = intr.height, intr.width
+            rows = np.r_[np.arange(0, h - 1, 2), h - 1]
+            cols = np.r_[np.arange(0, w - 1, 2), w - 1]
+            coarse = (rows[:, None] * w + cols[None, :]).ravel()
+            cached = {"rx": rx, "ry": ry, "inv_norm": inv, "coarse": coarse, "coarse_shape": (len(rows), len(cols))}
             self._ray_cache[intr] = cached
         return cached
+
+    @staticmethod
+    def rays_for(cam: dict, idx: np.ndarray | None, rot: np.ndarray, origin: np.ndarray) -> np.ndarray:
+        """Contiguous (M, 6) world rays (origin, R @ (rx, ry, 1)) for the pixels ``idx`` (None = all)."""
+        rx = cam["rx"] if idx is None else cam["rx"][idx]
+        ry = cam["ry"] if idx is None else cam["ry"][idx]
+        out = np.empty((rx.size, 6), np.float32)
+        out[:, 0:3] = origin.astype(np.float32)
+        r = rot.astype(np.float32)
+        for i in range(3):
+            out[:, 3 + i] = r[i, 0] * rx + r[i, 1] * ry + r[i, 2]
+        return out
 
     def cast(self, rays: np.ndarray) -> dict[str, np.ndarray]:
         """Raw ray cast of an (N, 6) float32 array (origin, direction): t_hit (inf on miss), ids, normals."""
@@ -168,7 +184,7 @@ class Renderer:
             "normals": ans["primitive_normals"].numpy(),
         }
 
-    def _trace(self, buf: np.ndarray, h: int, w: int, rot: np.ndarray, origin: np.ndarray, cam: dict) -> tuple[np.ndarray, np.ndarray]:
+    def _trace(self, h: int, w: int, rot: np.ndarray, origin: np.ndarray, cam: dict) -> tuple[np.ndarray, np.ndarray]:
         """(t_hit, primitive id; -1 = miss) for every ray of an h x w image.
 
         Adaptive (``RenderConfig.adaptive``): rays on every second row and column
@@ -179,21 +195,19 @@ class Renderer:
         of a single triangle.
         """
         if not self.config.adaptive or h < 4 or w < 4 or h % 2 or w % 2:
-            ans = self.cast(buf)
+            ans = self.cast(self.rays_for(cam, None, rot, origin))
             t = ans["t_hit"]
             prim = ans["primitive_ids"].astype(np.int32)
             prim[~np.isfinite(t)] = -1
             self.last_recast_fraction = 1.0
             return t, prim
         # samples at rows 0, 2, ..., h-2 and h-1 (same for columns): cell k covers rows 2k, 2k+1
-        rows = np.r_[np.arange(0, h - 1, 2), h - 1]
-        cols = np.r_[np.arange(0, w - 1, 2), w - 1]
-        coarse = (rows[:, None] * w + cols[None, :]).ravel()
-        ans = self.cast(np.take(buf, coarse, axis=0))  # np.take: ~9x faster than fancy row indexing
+        coarse = cam["coarse"]
+        ans = self.cast(self.rays_for(cam, coarse, rot, origin))
         tc = ans["t_hit"]
         pc = ans["primitive_ids"].astype(np.int32)
         pc[~np.isfinite(tc)] = -1
-        grid = pc.reshape(len(rows), len(cols))
+        grid = pc.reshape(cam["coarse_shape"])
         a = grid[:-1, :-1]
         cell = np.where((a == grid[1:, :-1]) & (a == grid[:-1, 1:]) & (a == grid[1:, 1:]), a, np.int32(-2))
         prim = np.repeat(np.repeat(cell, 2, axis=0), 2, axis=1).ravel()
@@ -213,7 +227,7 @@ class Renderer:
         t[coarse] = tc
         rest = np.nonzero(prim == -2)[0]
         if len(rest):
-            ans = self.cast(np.take(buf, rest, axis=0))
+            ans = self.cast(self.rays_for(cam, rest, rot, origin))
             tr = ans["t_hit"]
             pr = ans["primitive_ids"].astype(np.int32)
             pr[~np.isfinite(tr)] = -1
@@ -232,15 +246,7 @@ class Renderer:
         h, w = intr.height, intr.width
         rot, origin = camera_rotation(pose, camera)
         cam = self._camera_rays(intr)
-        rx, ry, buf = cam["rx"], cam["ry"], cam["buf"]
-        # world direction = R @ (rx, ry, 1), written straight into the ray buffer
-        # (element-wise: a BLAS matmul on (N,3) fights for threads on a busy machine)
-        for i in range(3):
-            np.multiply(rx, np.float32(rot[i, 0]), out=buf[:, 3 + i])
-            buf[:, 3 + i] += ry * np.float32(rot[i, 1])
-            buf[:, 3 + i] += np.float32(rot[i, 2])
-            buf[:, i] = np.float32(origin[i])
-        t, prim = self._trace(buf, h, w, rot, origin, cam)
+        t, prim = self._trace(h, w, rot, origin, cam)
         hit = prim >= 0
         if self.config.max_depth > 0:
             hit &= t <= self.config.max_depth
@@ -256,7 +262,10 @@ class Renderer:
         inv = cam["inv_norm"] if all_hit else cam["inv_norm"][idx]
         head = np.abs(m[:, 0][ph] * rxh + m[:, 1][ph] * ryh + m[:, 2][ph]) * inv
         np.minimum(head, np.float32(1.0), out=head)
-        rgb8 = self._shade(ph, head, buf[:, 3:] if all_hit else np.take(buf, idx, axis=0)[:, 3:], th, origin.astype(np.float32))
+        r32 = rot.astype(np.float32)
+        # hit points p = o + t * R (rx, ry, 1), from contiguous 1-D arrays
+        d = [r32[i, 0] * rxh + r32[i, 1] * ryh + r32[i, 2] for i in range(3)]
+        rgb8 = self._shade(ph, head, d, th, origin.astype(np.float32))
         if not all_hit:
             full = np.zeros((h * w, 3), np.uint8)
             full[idx] = rgb8
@@ -267,16 +276,16 @@ class Renderer:
         return RenderResult(rgb8.reshape(h, w, 3), depth.reshape(h, w), inst.reshape(h, w).astype(np.int32, copy=False))
 
     # ---------------------------------------------------------------- shading
-    def _shade(self, prim: np.ndarray, head: np.ndarray, d: np.ndarray, t: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    def _shade(self, prim: np.ndarray, head: np.ndarray, d: list[np.ndarray], t: np.ndarray, origin: np.ndarray) -> np.ndarray:
         """RGB uint8 (N, 3) of hit pixels: (sky + head light) x material pattern x colour + gloss."""
         st = self._static
         f32 = np.float32
         light = st["light"][prim] + f32(self.config.headlight) * head
         axis = st["axis"][prim]
-        px = origin[0] + d[:, 0] * t
-        py = origin[1] + d[:, 1] * t
+        px = origin[0] + d[0] * t
+        py = origin[1] + d[1] * t
         u = np.where(axis == 1, py, px)
-        v = np.where(axis == 0, py, origin[2] + d[:, 2] * t)
+        v = np.where(axis == 0, py, origin[2] + d[2] * t)
         scale = f32(TEXTURE_SIZE / TEXTURE_TILE)
         iu = (u * scale).astype(np.int32) % TEXTURE_SIZE
         iv = (v * scale).astype(np.int32) % TEXTURE_SIZE
