@@ -250,18 +250,25 @@ def test_recall_is_capped_and_falls_with_area(truth):
 
 
 def test_occlusion_lowers_recall(truth):
+    from navcore.sim.vlm_perception import projected_box
+
+    pose = Pose2D(1.0, 1.0, 0.0)  # 2 m in front of chair 1: it fills ~8 % of the view, untruncated
+    x1, y1, x2, y2 = (int(round(v)) for v in projected_box(truth.object(1), pose, CAMERA))
+    whole = frame(truth, {1: (x1, y1, x2, y2)}, depth={1: 2.0}, pose=pose)
+    xm = (x1 + x2) // 2  # a plant 1 m away hides the chair's left half: still > 2 % of the image
+    occluded = frame(truth, {1: (x1, y1, x2, y2), 7: (x1, y1, xm, y2)}, depth={1: 2.0, 7: 1.0}, pose=pose)
     vlm = SimulatedVLM(truth, "default", seed=2)
-    # same pixel area: at 6 m that is the whole chair, at 3 m only ~60 % of it shows
-    occluded = frame(truth, {1: (100, 300, 165, 340)}, depth={1: 3.0})
-    whole = frame(truth, {1: (100, 300, 165, 340)}, depth={1: 6.0})
 
     def found(img):
         def hit(d):  # the real chair, not a hallucinated box elsewhere
-            return d.box[0] < 165 and d.box[2] > 100 and d.box[1] < 340 and d.box[3] > 300
+            return d.box[0] < x2 and d.box[2] > xm and d.box[1] < y2 and d.box[3] > y1
         return rate(any(hit(d) for d in vlm.detect(img, TargetProfile("chair"))[0]) for _ in range(N))
 
-    r_occ, r_whole = found(occluded), found(whole)
-    assert r_occ < r_whole - 0.08
+    c = DEFAULT
+    r_whole, r_occ = found(whole), found(occluded)
+    base = c.recall_max * (1 - c.lookalike_confusion)
+    assert r_whole == pytest.approx(base, abs=0.035)
+    assert r_occ == pytest.approx(base * (1 - c.occlusion_weight * 0.5), abs=0.035)
 
 
 def test_lookalike_labels_are_wrong_at_the_configured_rate(truth):

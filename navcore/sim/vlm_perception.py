@@ -29,7 +29,7 @@ MATERIAL_WORDS = {"wooden": "wood", "timber": "wood", "metallic": "metal", "stee
 SIZE_WORDS = {"small": "small", "little": "small", "tiny": "small", "medium": "medium", "large": "large",
               "big": "large", "huge": "large"}
 ALL_WORDS = ("object", "objects", "everything", "all", "*", "anything")
-OBJECT_FILL = 0.6  # share of an object's bounding-box silhouette its parts cover (chairs ~0.4, cabinets ~0.9)
+OCCLUDER_MARGIN_M = 0.1  # something this much nearer than an object's mean depth hides it
 
 
 def canon(word: str) -> str:
@@ -103,20 +103,51 @@ def visible_objects(ft: FrameTruth) -> dict[int, VisibleObject]:
     return {int(i): VisibleObject(int(i), int(counts[i]), ft) for i in present if i > 0}
 
 
-def visible_fraction(vis: VisibleObject, obj: SceneObject, ft: FrameTruth) -> float:
-    """Visible pixels over the pixels the whole object would cover at its depth (1 = unoccluded).
+def projected_box(obj: SceneObject, pose, camera, offset: tuple[int, int] = (0, 0)
+                  ) -> tuple[float, float, float, float] | None:
+    """Pixel box of the object's whole 3-D bounding box (unclipped), or None if it reaches behind the camera."""
+    c, s = math.cos(obj.yaw), math.sin(obj.yaw)
+    hx, hy, hz = obj.size[0] / 2, obj.size[1] / 2, obj.size[2] / 2
+    dx = np.array([-hx, hx, hx, -hx] * 2)
+    dy = np.array([-hy, -hy, hy, hy] * 2)
+    wx = obj.position[0] + c * dx - s * dy
+    wy = obj.position[1] + s * dx + c * dy
+    wz = obj.position[2] + np.array([-hz] * 4 + [hz] * 4)
+    bx, by = pose.to_robot_frame(wx, wy)
+    fwd0, up0 = bx - camera.forward_offset, wz - camera.height
+    cp, sp = math.cos(camera.pitch), math.sin(camera.pitch)
+    z = cp * fwd0 + sp * up0  # inverse of geometry.camera_to_body's pitch rotation
+    up = -sp * fwd0 + cp * up0
+    if z.min() < 0.05:
+        return None
+    intr = camera.intrinsics
+    u = intr.fx * (-by) / z + intr.cx - offset[1]
+    v = intr.fy * (-up) / z + intr.cy - offset[0]
+    return float(u.min()), float(v.min()), float(u.max()), float(v.max())
 
-    An approximation: the object's silhouette is taken as its bounding-box
-    width x height times ``OBJECT_FILL``. Unknown (no depth/camera): 1.
+
+def visible_fraction(vis: VisibleObject, obj: SceneObject, ft: FrameTruth) -> float:
+    """How much of the object shows (1 = all of it): truncation and occlusion, from truth.
+
+    Two cues, multiplied: the visible mask's box against the box of the whole
+    object projected from its 3-D extent (an occluder or the image border cuts
+    the box), and the share of that visible box covered by something nearer
+    (an occluder in the middle). Unknown (no pose/camera/depth): 1.
     """
-    if ft.camera is None or vis.mean_depth is None or vis.mean_depth <= 0:
+    if ft.camera is None or ft.pose is None or ft.depth is None or vis.mean_depth is None:
         return 1.0
-    intr = ft.camera.intrinsics
-    width = 0.5 * (obj.size[0] + obj.size[1])
-    expected = OBJECT_FILL * (intr.fx * width / vis.mean_depth) * (intr.fy * obj.size[2] / vis.mean_depth)
-    if expected <= 0:
+    full = projected_box(obj, ft.pose, ft.camera, ft.offset)
+    x1, y1, x2, y2 = vis.box
+    box_area = (x2 - x1) * (y2 - y1)
+    if full is None or box_area <= 0:
         return 1.0
-    return float(min(1.0, vis.pixels / expected))
+    full_area = (full[2] - full[0]) * (full[3] - full[1])
+    box_ratio = min(1.0, box_area / full_area) if full_area > 0 else 1.0
+    r1, r2, c1, c2 = int(y1), int(y2), int(x1), int(x2)
+    ids = ft.instance_ids[r1:r2, c1:c2]
+    dep = ft.depth[r1:r2, c1:c2]
+    nearer = (ids != vis.instance_id) & (ids > 0) & (dep > 0) & (dep < vis.mean_depth - OCCLUDER_MARGIN_M)
+    return float(box_ratio * (1.0 - nearer.mean()))
 
 
 def dominant_instance(ft: FrameTruth, box: tuple[float, float, float, float] | None = None,

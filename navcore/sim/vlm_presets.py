@@ -30,7 +30,7 @@ class SimVLMConfig:
     area_full: float = _f(0.02, "higher", "image fraction above which size no longer lowers recall")
     area_exponent: float = _f(0.6, "higher", "recall ~ (area/area_full)^exponent below area_full")
     min_pixels: int = _f(40, "higher", "objects with fewer visible pixels are never detected")
-    occlusion_weight: float = _f(0.4, "higher", "recall *= 1 - w * hidden fraction (from depth and object size)")
+    occlusion_weight: float = _f(0.4, "higher", "recall *= 1 - w * hidden share (truncation, walls, nearer objects)")
     box_jitter: float = _f(0.06, "higher", "std of each box edge, as a fraction of the box side")
     lookalike_confusion: float = _f(0.12, "higher", "P(a detected look-alike carries a look-alike's label)")
     spurious_detection: float = _f(0.05, "higher", "P(one hallucinated box of a queried category per call)")
