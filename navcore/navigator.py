@@ -296,6 +296,8 @@ class Navigator:
                 if res.collided:
                     collisions += 1
                     self._bump(obs.pose, cmd)
+                if hasattr(self.planner, "notify"):
+                    self.planner.notify(cmd, res, obs.pose)
                 path_length += res.moved
                 steps = step + 1
                 if isinstance(cmd, DiscreteAction):
@@ -345,8 +347,8 @@ class Navigator:
             return
         if isinstance(cmd, DiscreteAction) and cmd is not DiscreteAction.MOVE_FORWARD:
             return
-        ahead = self.robot.embodiment.l_front + 0.1
-        self.spatial.bev.mark_obstacle(pose.x + ahead * math.cos(pose.yaw), pose.y + ahead * math.sin(pose.yaw), 0.1)
+        ahead = self.robot.embodiment.l_front + 0.05
+        self.spatial.bev.mark_obstacle(pose.x + ahead * math.cos(pose.yaw), pose.y + ahead * math.sin(pose.yaw))
 
 
 def self_assessed(outcome: NavOutcome) -> MissionResultData:

@@ -27,6 +27,7 @@ import numpy as np
 from navcore.cerebrum.bev import BEVMap
 from navcore.cerebrum.config import PlannerConfig
 from navcore.cerebrum.frontiers import disk_mask, distance_field, traversable_grid
+from navcore.cerebrum.spatial import inflation_radius
 from navcore.embodiment import Embodiment
 from navcore.types import Command, DiscreteAction, Observation, wrap_angle
 
@@ -45,13 +46,14 @@ class FMMFollower:
 
     discrete = True
 
-    def __init__(self, embodiment: Embodiment, config: PlannerConfig | None = None, fmm_cell: float = 0.10,
+    def __init__(self, embodiment: Embodiment, config: PlannerConfig | None = None, fmm_cell: float = 0.05,
                  goal_radius: float = 0.5) -> None:
         self.body = embodiment
         self.cfg = config or PlannerConfig()
         self.fmm_cell = fmm_cell
         self.goal_radius = goal_radius  # m; set per target by the navigator
-        self.inflation = embodiment.inscribed_radius + self.cfg.inflation_margin
+        self.inflation = inflation_radius(embodiment, self.cfg)
+        self._blocked: list[tuple[Command, float, float, float]] = []  # recent blocked commands and poses
         self.last_status = "ok"
         self.last_distance = math.inf  # geodesic m from the robot to the goal region
         self._cache_key: tuple | None = None
@@ -77,6 +79,14 @@ class FMMFollower:
         return grid, field
 
     def plan(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap | None) -> Command:
+        """One discrete action toward the goal region around ``target_xy``.
+
+        Greedy over headings: for the current heading and each 30 deg turn of
+        it, score the cell one forward step away by its goal distance minus a
+        clearance bonus, among steps that stay on free cells and do not end
+        where the body could not turn; turn toward the best heading, or step
+        when it is the current one.
+        """
         if bev_map is None:
             raise PlannerError("the FMM follower needs the BEV map")
         pose = observation.pose
@@ -86,33 +96,64 @@ class FMMFollower:
         self.last_distance = d_here
         if not math.isfinite(d_here):
             self.last_status = "unreachable"
-            return DiscreteAction.TURN_LEFT  # look around: the map may open up
+            return self._unblocked(DiscreteAction.TURN_LEFT, pose, 1.0)
         if d_here <= 0.0:
             self.last_status = "at_goal"
             return self._face(pose, target_xy)
         self.last_status = "ok"
-        r = max(1, int(round(self.cfg.lookahead / grid.res)))
-        y0, y1 = max(0, cy - r), min(field.shape[0], cy + r + 1)
-        x0, x1 = max(0, cx - r), min(field.shape[1], cx + r + 1)
-        win = field[y0:y1, x0:x1]
-        yy, xx = np.mgrid[y0:y1, x0:x1]
-        ring = ((xx - cx) ** 2 + (yy - cy) ** 2) <= r * r
-        vals = np.where(ring, win, np.inf)
-        k = int(np.argmin(vals))
-        if not math.isfinite(float(vals.flat[k])) or float(vals.flat[k]) >= d_here:
+        step = self.cfg.forward_step
+        turn = math.radians(30.0)
+        here_clear = self._clear(grid, cx, cy)
+        best_k, best_score = None, math.inf
+        for k in range(-5, 7):  # headings yaw + k * 30 deg, k = 0 is straight ahead
+            h = pose.yaw + k * turn
+            lx, ly = pose.x + step * math.cos(h), pose.y + step * math.sin(h)
+            nx, ny = grid.to_cell(lx, ly)
+            if not grid.inside(nx, ny) or not math.isfinite(field[ny, nx]):
+                continue
+            if not grid.line_free(pose.x, pose.y, lx, ly):
+                continue
+            land_clear = self._clear(grid, nx, ny)
+            if land_clear < self.body.radius + 0.02 and land_clear < here_clear + 0.02:
+                continue  # the body could not turn there, and it would be worse than here
+            score = (float(field[ny, nx]) - self.cfg.clearance_weight * min(land_clear, self.body.radius + 0.2)
+                     + 0.02 * abs(k))  # a small price per turn keeps the current heading on ties
+            if k == 0 and self._was_blocked(DiscreteAction.MOVE_FORWARD, pose):
+                continue
+            if score < best_score:
+                best_k, best_score = k, score
+        if best_k is None:
+            # nothing admissible one step away: head for the lowest cell around and let recovery decide
             self.last_status = "unreachable"
-            return DiscreteAction.TURN_LEFT
-        wx, wy = grid.to_world(xx.flat[k], yy.flat[k])
-        return self._steer(pose, (float(wx), float(wy)))
+            return self._unblocked(DiscreteAction.TURN_LEFT, pose, 1.0)
+        if best_k == 0:
+            return DiscreteAction.MOVE_FORWARD
+        cmd = DiscreteAction.TURN_LEFT if best_k > 0 else DiscreteAction.TURN_RIGHT
+        return self._unblocked(cmd, pose, float(best_k))
 
-    def _steer(self, pose, xy: tuple[float, float]) -> Command:
-        err = wrap_angle(math.atan2(xy[1] - pose.y, xy[0] - pose.x) - pose.yaw)
-        tol = math.radians(self.cfg.turn_tolerance_deg)
-        if err > tol:
-            return DiscreteAction.TURN_LEFT
-        if err < -tol:
-            return DiscreteAction.TURN_RIGHT
-        return DiscreteAction.MOVE_FORWARD
+    def _clear(self, grid, ix: int, iy: int) -> float:
+        return float(grid.clearance[iy, ix]) if grid.clearance is not None else math.inf
+
+    def _unblocked(self, cmd: Command, pose, err: float) -> Command:
+        """``cmd``, or another move if this one was blocked from this very pose."""
+        if not self._was_blocked(cmd, pose):
+            return cmd
+        for alt in (DiscreteAction.TURN_RIGHT if cmd is DiscreteAction.TURN_LEFT else DiscreteAction.TURN_LEFT,
+                    DiscreteAction.MOVE_FORWARD):
+            if not self._was_blocked(alt, pose):
+                return alt
+        return cmd
+
+    def notify(self, command: Command, result, pose) -> None:
+        """Remember a blocked command so that the next plan from the same pose tries another."""
+        if result.collided:
+            self._blocked = (self._blocked + [(command, pose.x, pose.y, pose.yaw)])[-8:]
+        elif command is DiscreteAction.MOVE_FORWARD and getattr(result, "moved", 0.0) > 0.05:
+            self._blocked = []  # it moved on: old blocks are elsewhere
+
+    def _was_blocked(self, cmd: Command, pose) -> bool:
+        return any(c is cmd and math.hypot(x - pose.x, y - pose.y) < 0.02 and abs(wrap_angle(yaw - pose.yaw)) < 0.05
+                   for c, x, y, yaw in self._blocked)
 
     def _face(self, pose, xy: tuple[float, float]) -> Command:
         err = wrap_angle(math.atan2(xy[1] - pose.y, xy[0] - pose.x) - pose.yaw)

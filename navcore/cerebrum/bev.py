@@ -171,15 +171,17 @@ class BEVMap:
         if self.in_bounds(ix, iy):
             cv2.circle(self.visited.view(np.uint8), (int(ix), int(iy)), r, 1, -1)
 
-    def mark_obstacle(self, x: float, y: float, radius: float = 0.1) -> None:
-        """A bump: what the depth did not show (glass, a low step) is made an obstacle."""
-        self.ensure_contains(x - radius, y - radius, x + radius, y + radius)
+    def mark_obstacle(self, x: float, y: float) -> None:
+        """A bump: one obstacle hit in the cell at (x, y).
+
+        Only one hit, so that later free rays through the cell clear it
+        (``occupied_to_free_hits``) when the depth shows nothing there: a bump
+        against a door frame must not close the door for good.
+        """
+        self.ensure_contains(x, y, x, y)
         ix, iy = self.world_to_cell(x, y)
-        mask = np.zeros(self.shape, np.uint8)
-        cv2.circle(mask, (int(ix), int(iy)), max(1, int(radius / self.res)), 1, -1)
-        sel = mask.astype(bool)
-        self.occ_hits[sel] += 1000
-        self.grid[sel] = OCCUPIED
+        self.occ_hits[iy, ix] += 1
+        self._decide(np.array([iy * self.shape[1] + ix]))
         self.version += 1
 
     # ------------------------------------------------------------ views

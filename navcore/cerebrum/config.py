@@ -37,8 +37,9 @@ class FrontierConfig:
     visited_radius: float = 1.0  # m; M_vis = 0 for frontiers within this of a visited pose
     reached_radius: float = 0.6  # m; a frontier goal this close counts as reached
     recompute_every: int = 5  # steps; frontiers are also recomputed when the goal is reached/lost
-    fmm_cell: float = 0.10  # m; FMM runs on a 2x downsampled grid (benchmarks/bench_cerebrum.py)
-    unreachable_after: int = 3  # planning failures before a frontier is blacklisted
+    fmm_cell: float = 0.05  # m; FMM on the map's own cells, cropped to the known area (bench_cerebrum.py)
+    unreachable_after: int = 5  # consecutive planning failures before a target is dropped
+    exhausted_after: int = 12  # steps with no frontier (a full turn in place) before giving up
 
 
 @dataclass(frozen=True)
@@ -71,10 +72,16 @@ class RuleConfig:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    inflation_margin: float = 0.04  # m added to the body's inscribed radius when inflating obstacles
+    # Obstacles are inflated by the mean of the body's inscribed and circumscribed
+    # radii plus a margin: a square Habitat body (0.18 m half-side) clips door
+    # frames with its corners at the inscribed radius, while the full
+    # circumscribed radius closes 0.85 m doors for long bodies such as the Go2.
+    inflation_margin: float = 0.03  # m; engineering choice
     lookahead: float = 0.5  # m; the follower heads to the lowest-distance cell this far out
     turn_tolerance_deg: float = 15.0  # half of Habitat's 30 deg turn: turning more would overshoot
     unknown_traversable: bool = True  # plan through unknown space (optimistic, as SemExp / VLFM do)
+    clearance_weight: float = 0.5  # m of path traded per m of clearance when picking the next cell
+    forward_step: float = 0.25  # m; Habitat's move_forward
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,7 @@ class TraversableGrid:
     origin_x: float
     origin_y: float
     res: float
+    clearance: np.ndarray | None = None  # m from each cell to the nearest occupied cell
 
     def to_cell(self, x: float, y: float) -> tuple[int, int]:
         return int(math.floor((x - self.origin_x) / self.res)), int(math.floor((y - self.origin_y) / self.res))
@@ -61,6 +62,13 @@ class TraversableGrid:
 
     def inside(self, ix: int, iy: int) -> bool:
         return 0 <= iy < self.free.shape[0] and 0 <= ix < self.free.shape[1]
+
+    def line_free(self, x0: float, y0: float, x1: float, y1: float) -> bool:
+        """Whether the straight segment stays on free cells (sampled every half cell)."""
+        n = max(2, int(math.hypot(x1 - x0, y1 - y0) / (0.5 * self.res)) + 1)
+        ix, iy = self.to_cells(np.linspace(x0, x1, n), np.linspace(y0, y1, n))
+        ok = (ix >= 0) & (ix < self.free.shape[1]) & (iy >= 0) & (iy < self.free.shape[0])
+        return bool(ok.all() and self.free[iy, ix].all())
 
 
 def traversable_grid(
@@ -97,17 +105,20 @@ def traversable_grid(
     known_free = (blocks == FREE).any(axis=(1, 3)) & ~occ
     unknown = (blocks == UNKNOWN).all(axis=(1, 3))
     r = inflation / (bev.res * factor)
-    k = 2 * int(math.ceil(r)) + 1
-    yy, xx = np.mgrid[:k, :k] - k // 2
-    disk = ((xx * xx + yy * yy) <= r * r + 1e-9).astype(np.uint8)
-    blocked = cv2.dilate(occ.astype(np.uint8), disk).astype(bool)
+    # distance (cells) from each cell centre to the nearest occupied cell
+    clearance = cv2.distanceTransform((~occ).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    blocked = clearance <= r
     free = ~blocked & (known_free | (unknown if unknown_traversable else False))
     grid = TraversableGrid(free, known_free, bev.origin_x + ix0 * bev.res, bev.origin_y + iy0 * bev.res, bev.res * factor)
+    grid.clearance = clearance * grid.res
     if keep_clear is not None:
         cx, cy = grid.to_cell(*keep_clear)
-        clear = np.zeros_like(occ, np.uint8)
-        cv2.circle(clear, (cx, cy), max(1, int(round(r))), 1, -1)
-        grid.free |= clear.astype(bool) & ~occ
+        if grid.inside(cx, cy) and blocked[cy, cx]:
+            # a robot inside the inflated zone may only move to cells no closer to
+            # obstacles than it is now: a way out, never a shortcut along a wall
+            here = clearance[cy, cx]
+            near = disk_mask(occ.shape, cx, cy, r + 1)
+            grid.free |= near & (clearance >= here - 0.25) & ~occ
     return grid
 
 

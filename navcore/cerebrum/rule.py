@@ -408,7 +408,7 @@ class RuleLayer:
                            for f in frontiers[:50]], chosen=chosen))
         if self.frontier_target is None:
             self._no_target_count += 1
-            if self._no_target_count >= 2:
+            if self._no_target_count >= self.cfg.frontier.exhausted_after:
                 self.mode = "done"
                 self.end_reason = "exploration_exhausted"
                 self._set_target(Target(pose.x, pose.y, "none", "no frontier and no waypoint left: exploration exhausted"))

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navcore.cerebrum.bev import FREE, BEVMap
-from navcore.cerebrum.config import CerebrumConfig
+from navcore.cerebrum.config import CerebrumConfig, PlannerConfig
 from navcore.cerebrum.frontiers import (
     Frontier,
     TraversableGrid,
@@ -31,6 +31,11 @@ from navcore.cerebrum.frontiers import (
 from navcore.embodiment import Embodiment
 from navcore.geometry import pixel_to_world, robust_box_depth
 from navcore.types import Observation, Pose2D
+
+
+def inflation_radius(body: Embodiment, cfg: PlannerConfig) -> float:
+    """Obstacle inflation (m) for planning: see ``PlannerConfig.inflation_margin``."""
+    return 0.5 * (body.inscribed_radius + body.radius) + cfg.inflation_margin
 
 
 @dataclass
@@ -55,7 +60,7 @@ class SpatialLayer:
         self.cfg = config
         self.body = embodiment
         self.bev = BEVMap(config.map, (start.x, start.y) if start else (0.0, 0.0))
-        self.inflation = embodiment.inscribed_radius + config.planner.inflation_margin
+        self.inflation = inflation_radius(embodiment, config.planner)
         self._field_key: tuple | None = None
         self._grid: TraversableGrid | None = None
         self._field: np.ndarray | None = None
