@@ -91,7 +91,8 @@ def _make_textures() -> tuple[np.ndarray, np.ndarray]:
     tex[MATERIAL_IDS["floor_wood"]] = np.where(np.mod(U * 4, 1.0) < 0.04, floor * 0.7, floor)  # 0.15 m planks
     weave = np.sign(np.sin(two_pi * 25 * U)) * np.sign(np.sin(two_pi * 25 * V))  # 2.4 cm threads
     tex[MATERIAL_IDS["fabric"]] = 0.9 + 0.07 * weave + 0.05 * (_hash_noise(cells(U, 72), cells(V, 72)) - 0.5)
-    tex[MATERIAL_IDS["metal"]] = 0.93 + 0.05 * np.sin(two_pi * 86 * U + two_pi * V)  # brushed
+    # brushed: 2.5 cm streaks, faint (finer ones alias into waves at a few metres)
+    tex[MATERIAL_IDS["metal"]] = 0.95 + 0.03 * np.sin(two_pi * 24 * U + two_pi * V) + 0.02 * _hash_noise(cells(V, 96), cells(U, 3))
     grout = (np.mod(U * 2, 1.0) < 0.04) | (np.mod(V * 2, 1.0) < 0.04)  # 0.3 m tiles
     tex[MATERIAL_IDS["floor_tile"]] = np.where(grout, 0.65, 0.95 + 0.05 * _hash_noise(cells(U, 2), cells(V, 2)))
     tex[MATERIAL_IDS["leather"]] = 0.86 + 0.08 * np.sin(two_pi * 2 * U) * np.sin(two_pi * 2 * V) + 0.05 * _hash_noise(cells(U, 36), cells(V, 36))
