@@ -182,7 +182,7 @@ class RemoteVLM:
         if not answer.content.strip():
             if answer.thinking.strip():
                 return failed(f"the model returned only thinking text ({len(answer.thinking)} chars) and an "
-                              "empty answer; this build may ignore think=false")
+                              "empty answer (a reasoning model, or a build that ignores think=false)")
             return failed("the model returned an empty answer")
         try:
             return parse(answer.content, prepared), call

@@ -122,7 +122,9 @@ class OpenAIVLM(RemoteVLM):
 
 
 def _detail(exc: openai_sdk.APIStatusError) -> str:
-    body = exc.body
+    body = exc.body  # the SDK unwraps {"error": ...}: a dict, a plain string (Ollama's /v1), or None
+    if isinstance(body, str) and body.strip():
+        return body.strip()[:200]
     if isinstance(body, dict):
         err = body.get("error", body)
         if isinstance(err, dict):
