@@ -130,3 +130,17 @@ def test_every_catalog_builder_stays_inside_its_declared_box():
             assert abs(p.center[0]) + hx <= d / 2 + 1e-3, name
             assert abs(p.center[1]) + hy <= w / 2 + 1e-3, name
             assert p.center[2] - p.size[2] / 2 >= -1e-9 and p.center[2] + p.size[2] / 2 <= h + 1e-3, name
+
+
+def test_doorways_stay_clear_and_furniture_stays_inside_rooms(houses):
+    for h in houses:
+        nav = NavGrid(build_occupancy(h), 0.18)
+        for d in h.doors:
+            r, c = nav.occupancy.world_to_cell(*d.center)
+            assert nav.labels[r, c] == nav.main_label, (h.scene_id, d.center)
+        for o in h.objects:
+            room = h.room(o.room_id)
+            xs = [p[0] for p in room.polygon]
+            ys = [p[1] for p in room.polygon]
+            for x, y in o.footprint_corners():  # inside its room, clear of the wall centre lines
+                assert min(xs) + 0.049 <= x <= max(xs) - 0.049 and min(ys) + 0.049 <= y <= max(ys) - 0.049, (h.scene_id, o.category)
