@@ -112,11 +112,17 @@ def _event(row: EventRow) -> Event:
     return Event(type=row.type, seq=row.seq, t=row.t, data=row.payload)
 
 
-def migrate(engine: Engine) -> None:
-    """Bring the schema to the newest Alembic revision (idempotent)."""
+def migrations_config(engine: Engine) -> Config:
+    """Alembic configuration for our migrations, with no ini file (works from an installed package)."""
     cfg = Config()
     cfg.set_main_option("script_location", str(resources.files("missions") / "migrations"))
     cfg.set_main_option("sqlalchemy.url", str(engine.url))
+    return cfg
+
+
+def migrate(engine: Engine) -> None:
+    """Bring the schema to the newest Alembic revision (idempotent)."""
+    cfg = migrations_config(engine)
     with engine.begin() as conn:
         cfg.attributes["connection"] = conn
         command.upgrade(cfg, "head")

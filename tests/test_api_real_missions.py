@@ -44,3 +44,17 @@ def test_real_mission_cancel_and_pause(make_client):
     assert c.post(f"/api/v1/missions/{m['id']}/cancel").status_code == 202
     done = wait_status(c, m["id"], timeout=30)
     assert done["status"] == "canceled"
+
+
+def test_image_goal_from_a_picture_taken_in_the_house(sim_client):
+    c = sim_client
+    # pick 2 in house 1 is a bookshelf with a same-category distractor in the house
+    shot = c.post("/api/v1/goal-images/sample", json={"seed": 1, "pick": 2})
+    assert shot.status_code == 201
+    img = shot.json()
+    assert img["scene_seed"] == 1 and img["category"] and (img["width"], img["height"]) == (640, 480)
+    m = c.post("/api/v1/missions", json={"goal": {"kind": "image", "image_id": img["image_id"]}, "scene": {"seed": 1}}).json()
+    done = wait_status(c, m["id"], timeout=90)
+    assert done["status"] == "succeeded", done  # the perfect simulated VLM recognises the view it was shown
+    bad = c.post("/api/v1/goal-images/sample", json={"seed": 1, "category": "spaceship"})
+    assert bad.status_code == 422 and "spaceship" in bad.json()["detail"]

@@ -80,3 +80,30 @@ def test_keyset_pages_do_not_skip_when_missions_arrive(tmp_path):
     page2, more = store.list_missions(MissionQuery(limit=2, before_pk=more))
     page3, more = store.list_missions(MissionQuery(limit=2, before_pk=more))
     assert [m.id for m in page1 + page2 + page3] == ids[::-1] and more is None
+
+
+def test_upgrade_from_the_first_revision_keeps_missions(tmp_path):
+    from alembic import command
+    from alembic.config import Config
+    from sqlalchemy import create_engine
+
+    from missions.store import migrations_config
+
+    engine = create_engine(f"sqlite:///{tmp_path / 'fsunav.db'}")
+    cfg = migrations_config(engine)
+    with engine.begin() as conn:
+        cfg.attributes["connection"] = conn
+        command.upgrade(cfg, "0001")
+        conn.exec_driver_sql(
+            "insert into missions (id, status, message, goal_kind, goal, scene, robot, planner, vlm, max_steps, labels,"
+            " source, created_at, last_seq) values ('m-old', 'succeeded', '', 'category', '{\"kind\": \"category\","
+            " \"category\": \"bed\"}', '{\"seed\": 3}', 'habitat', 'fmm', 'sim:default', 10, '[]', 'sim', 1.0, 0)")
+        conn.exec_driver_sql("insert into artifacts (sha256, media_type, kind, size, created_at) values ('ab', 'image/png', 'goal_image', 3, 1.0)")
+    engine.dispose()
+    assert isinstance(cfg, Config)
+    store = Store(tmp_path)  # upgrades to head on open
+    old = store.get_mission("m-old")
+    assert old is not None and old.goal["category"] == "bed" and old.scene == {"seed": 3}
+    assert store.artifact("ab").meta is None
+    rec = store.put_blob(b"\x89PNG\r\n\x1a\nnew", kind="goal_image", meta={"render": "x"})
+    assert store.artifact(rec.sha256).meta == {"render": "x"}
