@@ -439,3 +439,15 @@ def test_reference_image_outlives_the_truths_frame_buffer(truth):
     assert truth.lookup(goal_img) is None
     assert vlm.verify_instance(view[0:200, 0:100], profile, goal_image=goal_img)[0].answer == "yes"
     assert vlm.verify_instance(view[0:200, 300:400], profile, goal_image=goal_img)[0].answer == "no"  # the twin
+
+
+def test_relations_are_dropped_and_invented_at_the_configured_rates(truth):
+    vlm = SimulatedVLM(truth, "default", seed=9)
+    img = frame(truth, {4: (100, 100, 200, 160), 5: (80, 160, 220, 260)})
+    nodes = [(SemanticNode("tv", "tv monitor", (0, 0, 0)), (100, 100, 200, 160)),
+             (SemanticNode("dr", "dresser", (0, 0, 0)), (80, 160, 220, 260))]
+    answers = [{(r.subject, r.relation, r.object) for r in vlm.relations(img, nodes)[0]} for _ in range(N)]
+    kept = rate(("tv", "on", "dr") in a for a in answers)
+    invented = rate(bool(a - {("tv", "on", "dr")}) for a in answers)
+    assert kept == pytest.approx(1 - DEFAULT.relation_drop, abs=0.03)
+    assert invented == pytest.approx(DEFAULT.relation_spurious, abs=0.02)
