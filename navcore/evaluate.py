@@ -1,0 +1,169 @@
+"""The benchmark harness: run episodes through SimMission, aggregate the paper's table.
+
+Every episode runs in the embedded simulator with the chosen VLM, ablation,
+planner and body, is judged by :mod:`navcore.metrics`, and becomes one row.
+``evaluate`` fans the episodes over a process pool (``workers``); results do
+not depend on the worker count (each episode seeds its own VLM and world).
+
+Summary fields (fractions 0-1): ``sr``, ``spl``, ``vlm_calls_per_episode``,
+``collisions_per_episode``, ``mean_episode_seconds`` (wall time per episode on
+this machine, VLM latency *not* waited for), ``wrong_object_stops`` (episodes
+ending ``stopped_wrong_object``), ``failure_causes`` (counts), and the
+``per_episode`` rows.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import os
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from navcore.cerebrum.config import ABLATIONS
+
+TASK_NAMES = {"objectnav": "ObjectNav", "iin": "InstanceImageNav", "textnav": "TextNav", "ovon": "OpenVocab"}
+
+
+@dataclass(frozen=True)
+class EvalOptions:
+    task: str
+    vlm: str = "sim"
+    vlm_preset: str = "default"
+    ablation: str = "none"
+    planner: str = "fmm"
+    robot: str = "habitat"
+    max_steps: int | None = None  # None: the episode's own limit (500)
+    vlm_options: dict[str, Any] = field(default_factory=dict)
+
+
+def run_episode(episode, opts: EvalOptions) -> dict[str, Any]:
+    """One episode -> one result row (plain JSON types)."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from navcore.events import EventBus
+    from navcore.simrun import SimMission
+    from navcore.types import Goal
+
+    t0 = time.perf_counter()
+    scene = episode.scene()
+    placeholder = Goal("category", category=episode.object_category or "object")
+    mission = SimMission(
+        placeholder, scene=scene, robot=opts.robot, planner=opts.planner, vlm=opts.vlm, vlm_preset=opts.vlm_preset,
+        max_steps=opts.max_steps or episode.max_steps, seed=_episode_seed(episode.episode_id),
+        target_instance_ids=list(episode.target_instance_ids), start=episode.start_pose,
+        geodesic_distance=episode.geodesic_distance, ablation=opts.ablation,
+        publish_maps=False, publish_images=False, vlm_options=opts.vlm_options,
+    )
+    mission.goal = episode.goal(mission.world).validate()  # iin: rendered and registered in this world
+    result = mission.run(EventBus())
+    out = mission.outcome
+    return {
+        "episode_id": episode.episode_id,
+        "scene_id": episode.scene_id,
+        "goal": episode.object_category or episode.goal_text or "(image)",
+        "success": bool(result.success),
+        "spl": round(result.spl, 4),
+        "path_length": round(result.path_length, 3),
+        "geodesic_distance": round(episode.geodesic_distance, 3),
+        "distance_to_goal": None if result.distance_to_goal is None else round(result.distance_to_goal, 3),
+        "steps": result.steps,
+        "collisions": result.collisions,
+        "vlm_calls": result.vlm_calls,
+        "vlm_latency_s": round(result.vlm_latency_s, 3),
+        "failure_cause": result.failure_cause,
+        "end_reason": out.end_reason,
+        "wall_s": round(time.perf_counter() - t0, 2),
+    }
+
+
+def _episode_seed(episode_id: str) -> int:
+    import zlib
+
+    return zlib.crc32(episode_id.encode()) & 0x7FFFFFFF
+
+
+def summarize(rows: Sequence[dict[str, Any]], opts: EvalOptions) -> dict[str, Any]:
+    n = len(rows)
+
+    def mean(key: str) -> float:
+        return float(sum(float(r[key]) for r in rows) / n) if n else math.nan
+
+    causes = Counter(r["failure_cause"] for r in rows if r["failure_cause"])
+    return {
+        "task": opts.task,
+        "ablation": opts.ablation,
+        "vlm": opts.vlm,
+        "vlm_preset": opts.vlm_preset,
+        "planner": opts.planner,
+        "robot": opts.robot,
+        "episodes": n,
+        "sr": round(mean("success"), 4) if n else None,
+        "spl": round(mean("spl"), 4) if n else None,
+        "vlm_calls_per_episode": round(mean("vlm_calls"), 2) if n else None,
+        "collisions_per_episode": round(mean("collisions"), 3) if n else None,
+        "mean_episode_seconds": round(mean("wall_s"), 2) if n else None,
+        "mean_steps": round(mean("steps"), 1) if n else None,
+        "wrong_object_stops": causes.get("stopped_wrong_object", 0),
+        "failure_causes": dict(sorted(causes.items())),
+        "options": asdict(opts),
+        "per_episode": list(rows),
+    }
+
+
+def evaluate(
+    episodes: Sequence,
+    opts: EvalOptions,
+    workers: int = 1,
+    on_done: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Run all episodes (``workers`` processes; 1 = in this process) and summarize."""
+    if opts.ablation not in ABLATIONS:
+        raise ValueError(f"unknown ablation {opts.ablation!r}: use one of {', '.join(ABLATIONS)}")
+    rows: list[dict[str, Any]] = []
+    if workers <= 1:
+        for ep in episodes:
+            row = run_episode(ep, opts)
+            rows.append(row)
+            if on_done:
+                on_done(row)
+    else:
+        with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = [pool.submit(run_episode, ep, opts) for ep in episodes]
+            for fut in cf.as_completed(futures):
+                row = fut.result()
+                rows.append(row)
+                if on_done:
+                    on_done(row)
+        order = {ep.episode_id: i for i, ep in enumerate(episodes)}
+        rows.sort(key=lambda r: order.get(r["episode_id"], 0))
+    return summarize(rows, opts)
+
+
+def format_table(results: Sequence[dict[str, Any]]) -> str:
+    """The paper-style table (SR / SPL in %) plus cost columns, as Markdown."""
+    lines = [
+        "| task | method | episodes | SR % | SPL % | VLM calls / ep | collisions / ep | wrong-object stops | s / ep |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in results:
+        method = "FSUNav cerebrum" if r["ablation"] == "none" else r["ablation"]
+        lines.append(
+            f"| {TASK_NAMES.get(r['task'], r['task'])} | {method} | {r['episodes']} | "
+            f"{100 * (r['sr'] or 0):.1f} | {100 * (r['spl'] or 0):.1f} | {r['vlm_calls_per_episode']} | "
+            f"{r['collisions_per_episode']} | {r['wrong_object_stops']} | {r['mean_episode_seconds']} |"
+        )
+    return "\n".join(lines)
+
+
+def format_causes(results: Sequence[dict[str, Any]]) -> str:
+    from navcore.metrics import FAILURE_CAUSES
+
+    lines = ["| task | method | " + " | ".join(FAILURE_CAUSES) + " |", "|---|---|" + "---:|" * len(FAILURE_CAUSES)]
+    for r in results:
+        method = "FSUNav cerebrum" if r["ablation"] == "none" else r["ablation"]
+        lines.append(f"| {TASK_NAMES.get(r['task'], r['task'])} | {method} | "
+                     + " | ".join(str(r["failure_causes"].get(c, 0)) for c in FAILURE_CAUSES) + " |")
+    return "\n".join(lines)
