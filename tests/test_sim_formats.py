@@ -236,3 +236,26 @@ def test_bad_meshes(tmp_path):
     q.write_text("ply\nformat ascii 1.0\nelement vertex 0\nelement face 0\nend_header\n")
     with pytest.raises(SceneError, match="no triangles"):
         load_mesh(q)
+
+
+def test_textured_obj_takes_its_colours_from_the_texture_and_sidecar_rooms_label_it(tmp_path):
+    # texture: left half red, right half blue; the floor's UVs sit in the red half, the wall's in the blue
+    Image.fromarray(np.array([[[200, 30, 30], [30, 30, 200]]], np.uint8).repeat(8, 0).repeat(8, 1)).save(tmp_path / "tex.png")
+    (tmp_path / "m.mtl").write_text("newmtl mat\nKd 1 1 1\nmap_Kd tex.png\n")
+    verts = [(0, 0, 0), (4, 0, 0), (4, 3, 0), (0, 3, 0), (3, 0, 0), (3, 3, 0), (3, 3, 2.5), (3, 0, 2.5)]
+    uvs = [(0.1, 0.5), (0.2, 0.5), (0.2, 0.6), (0.8, 0.5), (0.9, 0.5), (0.9, 0.6)]
+    faces = [((1, 1), (2, 2), (3, 3)), ((1, 1), (3, 3), (4, 1)), ((5, 4), (6, 5), (7, 6)), ((5, 4), (7, 6), (8, 4))]
+    lines = ["mtllib m.mtl"] + [f"v {a} {b} {c}" for a, b, c in verts] + [f"vt {a} {b}" for a, b in uvs] + ["usemtl mat"]
+    lines += ["f " + " ".join(f"{a}/{b}" for a, b in tri) for tri in faces]
+    (tmp_path / "room.obj").write_text("\n".join(lines) + "\n")
+    (tmp_path / "room.json").write_text(json.dumps({
+        "rooms": [{"room_id": "k", "room_type": "kitchen", "polygon": [[0, 0], [3, 0], [3, 3], [0, 3]]}],
+        "objects": [{"category": "plant", "center": [2.0, 2.5, 0.3], "size": [0.3, 0.3, 0.6]}]}))
+    s = load_mesh(tmp_path / "room.obj")
+    assert s.room_at(1.0, 1.0).room_type == "kitchen" and s.objects[0].room_id == "k"
+    w = World(s, PRESETS["habitat"], Pose2D(1.0, 1.5, 0.0))
+    assert w.is_navigable(1.0, 1.5)  # room labels do not re-block the mesh's own free floor
+    res = w.render(Pose2D(1.0, 1.5, 0.0))
+    wall, floor = res.rgb[240, 320].astype(int), res.rgb[470, 320].astype(int)
+    assert wall[2] > wall[0] + 80 and floor[0] > floor[2] + 80
+    assert res.depth[240, 320] == pytest.approx(2.0, abs=0.01)

@@ -95,7 +95,7 @@ def build_occupancy(scene: Scene, resolution: float = DEFAULT_RESOLUTION) -> Occ
     cols = int(math.ceil((xmax - xmin) / resolution))
     rows = int(math.ceil((ymax - ymin) / resolution))
     origin = (xmin, ymin)
-    if scene.rooms:
+    if scene.rooms and scene.occupancy is None:  # rooms are the floor; with an occupancy layer they only label it
         blocked = np.ones((rows, cols), bool)
         for r in scene.rooms:
             fill_poly(blocked, [((x - xmin) / resolution - 0.5, (y - ymin) / resolution - 0.5) for x, y in r.polygon], False)

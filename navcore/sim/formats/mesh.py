@@ -44,7 +44,7 @@ def read_mesh(path: str | Path, up: str) -> o3d.geometry.TriangleMesh:
         raise SceneError(f"{p}: no such file")
     if p.suffix.lower() not in (".glb", ".gltf", ".ply", ".obj"):
         raise SceneError(f"{p}: unsupported mesh type {p.suffix!r} (use .glb, .gltf, .ply or .obj)")
-    mesh = o3d.io.read_triangle_mesh(str(p))
+    mesh = o3d.io.read_triangle_mesh(str(p), True)  # post-processing: loads textures (Habitat .glb, OBJ+MTL)
     if len(mesh.triangles) == 0:
         raise SceneError(f"{p}: no triangles could be read from this mesh")
     v = np.asarray(mesh.vertices)
@@ -56,13 +56,29 @@ def read_mesh(path: str | Path, up: str) -> o3d.geometry.TriangleMesh:
 
 
 def mesh_arrays(mesh: o3d.geometry.TriangleMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(vertices float32, triangles uint32, per-triangle RGB 0..1)."""
+    """(vertices float32, triangles uint32, per-triangle RGB 0..1).
+
+    Colour: the texture at the triangle's UV centroid when the mesh is textured
+    (Habitat's .glb scenes are), else the mean of its vertex colours, else grey.
+    """
     v = np.asarray(mesh.vertices, np.float32)
     t = np.asarray(mesh.triangles, np.int64)
+    col = np.full((len(t), 3), 0.7, np.float32)
     if mesh.has_vertex_colors():
         col = np.asarray(mesh.vertex_colors, np.float32)[t].mean(axis=1)
-    else:
-        col = np.full((len(t), 3), 0.7, np.float32)
+    if mesh.has_textures() and mesh.has_triangle_uvs() and len(mesh.triangle_uvs) == 3 * len(t):
+        uv = np.asarray(mesh.triangle_uvs, np.float64).reshape(-1, 3, 2).mean(axis=1)
+        mids = np.asarray(mesh.triangle_material_ids) if mesh.has_triangle_material_ids() else np.zeros(len(t), int)
+        for k, tex in enumerate(mesh.textures):
+            img = np.asarray(tex)
+            if img.ndim != 3 or img.size == 0:
+                continue
+            sel = np.nonzero(mids == k)[0] if len(mesh.textures) > 1 else np.arange(len(t))
+            h, w = img.shape[:2]
+            cu = np.clip((np.mod(uv[sel, 0], 1.0) * w).astype(int), 0, w - 1)
+            cv = np.clip((np.mod(uv[sel, 1], 1.0) * h).astype(int), 0, h - 1)
+            rgb = img[cv, cu, :3].astype(np.float32)
+            col[sel] = rgb / (255.0 if img.dtype == np.uint8 else 1.0)
     return v, t.astype(np.uint32), col
 
 
@@ -117,8 +133,11 @@ def load_mesh(path: str | Path, sidecar: str | Path | None = None) -> Scene:
         scene_id=p.stem, objects=objects, bounds=bounds, source="mesh", occupancy=occupancy,
         mesh_path=str(p.resolve()), meta={"up": up, "floor_z": floor_z},
     )
-    scene.rooms = []  # rooms from a sidecar label the floor but must not re-block it (occupancy is the truth)
-    scene.meta["room_labels"] = [{"room_id": r.room_id, "room_type": r.room_type, "polygon": r.polygon} for r in rooms]
+    scene.rooms = rooms  # labels only: with an occupancy layer, rooms do not decide what is free
+    for o in scene.objects:
+        if o.room_id is None:
+            r = scene.room_at(o.position[0], o.position[1])
+            o.room_id = r.room_id if r else None
     return scene
 
 
