@@ -219,7 +219,10 @@ def test_exploration_exhausted_when_nothing_is_left():
     ix, iy = rule.spatial.bev.world_to_cell(1.0, 3.1)
     rule.spatial.bev.grid[iy - 5:iy + 5, ix - 5:ix + 5] = 1
     rule.spatial.bev.version += 1
-    for step in range(3):
+    n = rule.cfg.frontier.exhausted_after
+    for step in range(n - 1):
         rule.choose_target(step)
+    assert rule.mode == "explore"  # a full turn in place before giving up
+    rule.choose_target(n)
     assert rule.mode == "done" and rule.end_reason == "exploration_exhausted"
     assert math.isfinite(rule.spatial.geodesic_to(1.0, 3.1))
