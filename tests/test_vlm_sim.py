@@ -451,3 +451,31 @@ def test_relations_are_dropped_and_invented_at_the_configured_rates(truth):
     invented = rate(bool(a - {("tv", "on", "dr")}) for a in answers)
     assert kept == pytest.approx(1 - DEFAULT.relation_drop, abs=0.03)
     assert invented == pytest.approx(DEFAULT.relation_spurious, abs=0.02)
+
+
+def test_calls_from_a_worker_while_the_world_registers_frames(truth):
+    """Real-time mode: the VLM runs in a worker thread while new frames keep arriving."""
+    import threading
+
+    vlm = SimulatedVLM(truth, "default", seed=10)
+    frames = [frame(truth, SCENE_BOXES) for _ in range(4)]
+    ids = np.zeros((H, W), np.int32)
+    stop = threading.Event()
+    others = [np.full((H, W, 3), k, np.uint8) for k in range(8)]
+
+    def world_loop():
+        k = 0
+        while not stop.is_set():
+            truth.register_frame(others[k % 8], ids)
+            k += 1
+
+    t = threading.Thread(target=world_loop, daemon=True)
+    t.start()
+    try:
+        for k in range(300):
+            crop = frames[k % 4][200:400, 60:160]
+            vlm.verify_instance(crop, TargetProfile("chair"))  # must not raise
+            vlm.detect(frames[k % 4], TargetProfile("chair"))
+    finally:
+        stop.set()
+        t.join(5)

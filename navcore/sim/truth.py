@@ -13,6 +13,7 @@ or resized image falls back to a content-hash lookup of whole frames.
 from __future__ import annotations
 
 import hashlib
+import threading
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -60,6 +61,9 @@ class GroundTruth:
         self._geodesic = geodesic
         self.robot_pose: Pose2D | None = None  # kept current by the world
         self.visited_rooms: set[str] = set()
+        # In real-time mode the VLM runs in a worker thread while the world keeps
+        # registering frames: lookups must not iterate the buffer as it changes.
+        self._lock = threading.Lock()
 
     # ---------------------------------------------------------------- objects
     def object(self, instance_id: int) -> SceneObject | None:
@@ -93,17 +97,26 @@ class GroundTruth:
         frame_id: int = -1,
     ) -> None:
         truth = FrameTruth(instance_ids.astype(np.int32, copy=False), pose, camera, depth, (0, 0), rgb.shape[:2], frame_id)
-        key = self._next_key
-        self._next_key += 1
-        self._frames[key] = (rgb, truth)
-        self._by_hash[_content_key(rgb)] = key
-        while len(self._frames) > self._max:
-            old_key, (old_rgb, _) = self._frames.popitem(last=False)
-            self._by_hash.pop(_content_key(old_rgb), None)
+        content = _content_key(rgb)
+        with self._lock:
+            key = self._next_key
+            self._next_key += 1
+            self._frames[key] = (rgb, truth)
+            self._by_hash[content] = key
+            evicted = []
+            while len(self._frames) > self._max:
+                evicted.append(self._frames.popitem(last=False)[1][0])
+        for old_rgb in evicted:  # hashing outside the lock; a stale hash entry is only a miss
+            old = _content_key(old_rgb)
+            with self._lock:
+                if self._by_hash.get(old, -1) not in self._frames:
+                    self._by_hash.pop(old, None)
 
     def lookup(self, image: np.ndarray) -> FrameTruth | None:
         """Truth for a registered frame or a sliced crop of one; None if unknown."""
-        for rgb, truth in reversed(self._frames.values()):
+        with self._lock:
+            frames = list(self._frames.values())
+        for rgb, truth in reversed(frames):
             if image is rgb:
                 return truth
             off = view_offset(image, rgb)
@@ -115,7 +128,8 @@ class GroundTruth:
                     None if truth.depth is None else truth.depth[r:r + h, c:c + w],
                     (r, c), truth.full_shape, truth.frame_id,
                 )
-        key = self._by_hash.get(_content_key(image))
-        if key is not None and key in self._frames:
-            return self._frames[key][1]
-        return None
+        content = _content_key(image)
+        with self._lock:
+            key = self._by_hash.get(content)
+            hit = self._frames.get(key) if key is not None else None
+        return hit[1] if hit is not None else None
