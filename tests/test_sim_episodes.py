@@ -151,6 +151,10 @@ def test_json_gz_round_trip_in_habitat_layout(tmp_path, episodes):
         assert key in d
     assert len(d["start_rotation"]) == 4 and d["start_position"][1] == 0.0
     assert "geodesic_distance" in d["info"]
+    # every goal object has its position, in Habitat's y-up frame (height in y)
+    goal = raw["goals_by_category"][f"{d['scene_id']}_{d['object_category']}"][0]
+    obj = eps[0].scene().object(goal["object_id"])
+    assert goal["position"] == pytest.approx([obj.position[0], obj.position[2], -obj.position[1]])
     back = load_episodes(path)
     assert len(back) == len(eps)
     for a, b in zip(eps, back, strict=True):

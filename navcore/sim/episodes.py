@@ -306,6 +306,7 @@ def episodes_for_scene(scene: Scene, task: str, per_scene: int, rng: np.random.G
             start_position=(sx, sy), start_yaw=yaw, object_category=category,
             target_instance_ids=[o.instance_id for o in targets], success_points=points, geodesic_distance=geo,
             goal_text=text, goal_image_pose=image_pose, distractor_ids=distractors,
+            extra={"target_positions": {str(o.instance_id): list(o.position) for o in targets}},
         ))
     return episodes
 

@@ -83,7 +83,7 @@ def episodes_to_dict(episodes: list[Episode], objects: dict[tuple[str, int], dic
             if (e.scene_id, iid) in seen:
                 continue
             seen.add((e.scene_id, iid))
-            pos = (objects or {}).get((e.scene_id, iid), {}).get("position")
+            pos = (objects or {}).get((e.scene_id, iid), {}).get("position") or (e.extra.get("target_positions") or {}).get(str(iid))
             goals.setdefault(key, []).append({
                 "object_id": iid, "object_category": e.object_category,
                 "position": to_habitat(*pos) if pos else None,
