@@ -112,10 +112,13 @@ def test_planner_commands_respect_speed_and_acceleration_limits(weights, name):
             assert abs(cmd.w - w0) <= body.a_w_max * 0.1 + 1e-9
 
 
-def test_planner_stops_at_the_target_and_resets(weights):
+def test_planner_brakes_at_the_target_without_ending_the_episode(weights):
     p = DRLPlanner(PRESETS["go2"], weights[2])
+    cmd = p.plan(_obs(room_scan(180), v=0.5, w=0.5, pose=Pose2D(1.0, 1.0, 0.3)), (1.1, 1.1))
+    assert not cmd.stop  # only the navigator calls stop
+    assert cmd.v == pytest.approx(0.4) and cmd.w == pytest.approx(0.25)  # braking at a_v_max, a_w_max
     cmd = p.plan(_obs(room_scan(180), pose=Pose2D(1.0, 1.0, 0.3)), (1.1, 1.1))
-    assert cmd.stop and cmd.v == 0.0
+    assert (cmd.v, cmd.w) == (0.0, 0.0)
     p.reset()
 
 

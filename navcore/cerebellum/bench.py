@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from navcore.cerebellum.curriculum import STAGES
+from navcore.cerebellum.dwa import DWAConfig
 from navcore.cerebellum.env import EpisodeConfig, EpisodeSpec, NavEnv
 from navcore.cerebellum.maps import (
     MAP_RES,
@@ -75,7 +76,7 @@ def _body_array(b: Embodiment) -> np.ndarray:
 
 
 def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool = False,
-              weights: Path | None = None, seed: int = 0) -> dict:
+              weights: Path | None = None, seed: int = 0, dwa: DWAConfig | None = None) -> dict:
     if planner not in ("drl", "dwa", "straight"):
         raise BenchError(f"unknown planner {planner!r}: use drl, dwa or straight")
     body = parse_body(robot)
@@ -101,7 +102,7 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
 
     env = NavEnv(n, sampler, seed=seed, grid_shape=shape, res=grids[0].res, episode=EpisodeConfig(), noise=False)
     env.rng_for_reset = next_rng
-    planners = [make_planner(planner, body, weights) for _ in range(n)]
+    planners = [make_planner(planner, body, weights, dwa) for _ in range(n)]
     try:
         env.reset()
     except RuntimeError:

@@ -32,11 +32,11 @@ from navcore.cerebellum.world import DT, accel_limited
 
 @dataclass(frozen=True)
 class DWAConfig:
-    v_samples: int = 9  # target speeds over [0, v_max]
+    v_samples: int = 7  # target speeds over [0, v_max]
     w_samples: int = 15  # target turn rates over [-w_max, w_max]
-    sim_dt: float = 0.2  # s between rollout poses (0.2 s keeps 10 cm spacing at 0.5 m/s)
+    sim_dt: float = 0.25  # s between rollout poses (12 cm apart at 0.5 m/s, under the footprint sampling)
     horizon_base: float = 1.5  # s, plus each rollout's stopping time
-    horizon_max: float = 4.0  # s
+    horizon_max: float = 3.5  # s
     safety: float = 0.05  # m, minimum admissible clearance of the footprint
     clearance_cap: float = 0.5  # m; more clearance than this earns nothing
     w_progress: float = 1.0
@@ -113,16 +113,20 @@ class DWA:
         free[ij[ok, 1], ij[ok, 0]] = 0
         if free.all():
             return np.full(poses.shape[:2], np.inf)
-        dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * res - 0.5 * res
+        dist = (cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * res - 0.5 * res).ravel()
         if self._samples is None:
-            self._samples = self._body_samples()
+            self._samples = self._body_samples().astype(np.float32)
         bx, by = self._samples[:, 0], self._samples[:, 1]
-        x, y, th = poses[..., 0:1], poses[..., 1:2], poses[..., 2:3]
+        p = poses.astype(np.float32)
+        x, y, th = p[..., 0:1], p[..., 1:2], p[..., 2:3]
         c, s = np.cos(th), np.sin(th)
-        wx, wy = x + c * bx - s * by, y + s * bx + c * by  # (S, T, K)
-        j = np.clip(((wx + half) / res).astype(np.int64), 0, n - 1)
-        i = np.clip(((wy + half) / res).astype(np.int64), 0, n - 1)
-        return dist[i, j].min(axis=-1)
+        inv = np.float32(1.0 / res)
+        # cell indices of every footprint sample at every rollout pose, (S, T, K)
+        j = ((x + c * bx - s * by + half) * inv).astype(np.int32)
+        i = ((y + s * bx + c * by + half) * inv).astype(np.int32)
+        np.clip(j, 0, n - 1, out=j)
+        np.clip(i, 0, n - 1, out=i)
+        return dist[i * n + j].min(axis=-1)
 
     def plan(self, points: np.ndarray, goal: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Robot-frame obstacle points (N, 2), robot-frame goal (2,), current (v, w) -> command (v, w)."""

@@ -28,7 +28,7 @@ DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "weights" / "policy.npz"
 @dataclass(frozen=True)
 class PlannerConfig:
     dt: float = DT  # s, the navigator's 10 Hz control period (the policy was trained at it)
-    goal_tolerance: float = 0.3  # m; within this of the target the planner stops (training's arrival radius)
+    goal_tolerance: float = 0.3  # m; within this of the target the planner brakes (training's arrival radius)
 
 
 class _Base:
@@ -44,10 +44,7 @@ class _Base:
     def _inputs(self, observation: Observation, target_xy) -> tuple[np.ndarray, np.ndarray, float]:
         pose = observation.pose
         gx, gy = pose.to_robot_frame(float(target_xy[0]), float(target_xy[1]))
-        vel = np.asarray(observation.velocity, dtype=np.float64)
-        # a robot whose driver reports no odometry velocity: trust the last command instead
-        if not vel.any() and self._last.any():
-            vel = self._last
+        vel = np.asarray(observation.velocity, dtype=np.float64)  # odometry; the sim zeroes it on a bump
         return np.array([gx, gy]), vel, math.hypot(gx, gy)
 
     def _finish(self, desired: np.ndarray, vel: np.ndarray) -> VelocityCommand:
@@ -55,9 +52,9 @@ class _Base:
         self._last = cmd
         return VelocityCommand(float(cmd[0]), float(cmd[1]))
 
-    def _stop(self) -> VelocityCommand:
-        self._last = np.zeros(2)
-        return VelocityCommand(0.0, 0.0, stop=True)
+    def _stop(self, vel: np.ndarray) -> VelocityCommand:
+        # brake within the acceleration limits; ``stop=True`` is the navigator's call (it ends the episode)
+        return self._finish(np.zeros(2), vel)
 
 
 class DRLPlanner(_Base):
@@ -73,7 +70,7 @@ class DRLPlanner(_Base):
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)
         if dist < self.cfg.goal_tolerance:
-            return self._stop()
+            return self._stop(vel)
         return self._finish(self.command(observation.points, goal, vel), vel)
 
     def command(self, points: np.ndarray | None, goal: np.ndarray, vel: np.ndarray) -> np.ndarray:
@@ -94,7 +91,7 @@ class DWAPlanner(_Base):
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)
         if dist < self.cfg.goal_tolerance:
-            return self._stop()
+            return self._stop(vel)
         return self._finish(self.command(observation.points, goal, vel), vel)
 
     def command(self, points: np.ndarray | None, goal: np.ndarray, vel: np.ndarray) -> np.ndarray:
@@ -109,7 +106,7 @@ class StraightPlanner(_Base):
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)
         if dist < self.cfg.goal_tolerance:
-            return self._stop()
+            return self._stop(vel)
         return self._finish(self.command(observation.points, goal, vel), vel)
 
     def command(self, points, goal: np.ndarray, vel: np.ndarray) -> np.ndarray:
@@ -119,12 +116,13 @@ class StraightPlanner(_Base):
         return np.array([v, w])
 
 
-def make_planner(name: str, embodiment: Embodiment, weights_path: str | Path | None = None):
+def make_planner(name: str, embodiment: Embodiment, weights_path: str | Path | None = None,
+                 dwa: DWAConfig | None = None):
     """drl | dwa | straight -> a planner for this body."""
     if name == "drl":
         return DRLPlanner(embodiment, weights_path)
     if name == "dwa":
-        return DWAPlanner(embodiment)
+        return DWAPlanner(embodiment, dwa or DWAConfig())
     if name == "straight":
         return StraightPlanner(embodiment)
     raise ValueError(f"unknown planner {name!r}: use drl, dwa or straight")
