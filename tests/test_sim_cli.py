@@ -72,6 +72,15 @@ def test_import_ros_map_and_generate_episodes(tmp_path):
     with gzip.open(eps, "rt") as fh:
         assert len(json.load(fh)["episodes"]) == 4
     assert {e.task for e in load_episodes(eps)} == {"ovon"}
+    # starts for a Go2: its whole 0.70 x 0.31 m footprint is free at the start heading
+    from navcore.embodiment import PRESETS
+    from navcore.sim.world import World
+
+    r = run("episodes", "generate", "--task", "objectnav", "--seeds", "3:4", "--per-scene", "3", "--robot", "go2", "--out", str(eps))
+    assert r.exit_code == 0, r.output
+    for e in load_episodes(eps):
+        w = World(e.scene(), PRESETS["go2"], e.start_pose)
+        assert not w.collides(e.start_pose) and w.is_navigable(*e.start_position)
 
 
 @pytest.mark.parametrize(

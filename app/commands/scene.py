@@ -190,8 +190,10 @@ def episodes_generate(
     scene_file: Annotated[Path | None, typer.Option("--scene", help="Or: a saved scene (e.g. an imported ProcTHOR house).")] = None,
     per_scene: Annotated[int, typer.Option("--per-scene", help="Episodes per house.")] = 5,
     rng_seed: Annotated[int, typer.Option("--rng-seed", help="Seed of the episode sampler.")] = 0,
+    robot: Annotated[str, typer.Option(help="Body the starts must fit (navigable, collision free): habitat, go2, g1, wheeled or LxW.")] = "habitat",
 ) -> None:
     """Generate episodes in Habitat's ObjectNav json.gz layout."""
+    from navcore.embodiment import EmbodimentError, parse_body
     from navcore.sim.episodes import (
         TASKS,
         EpisodeError,
@@ -206,15 +208,19 @@ def episodes_generate(
     if (seeds is None) == (scene_file is None):
         fail("give exactly one of --seeds A:B or --scene FILE")
     rng = parse_seed_range(seeds) if seeds is not None else None
+    try:
+        body = parse_body(robot)
+    except EmbodimentError as exc:
+        fail(str(exc))
     if per_scene < 1:
         fail(f"bad --per-scene {per_scene}: need at least 1")
     _write_target(out)
     t0 = time.perf_counter()
     try:
         if rng is not None:
-            eps = generate_episodes(task, rng, per_scene, rng_seed=rng_seed)
+            eps = generate_episodes(task, rng, per_scene, rng_seed=rng_seed, embodiment=body)
         else:
-            eps = generate_episodes_in_file(task, scene_file, per_scene, rng_seed=rng_seed)
+            eps = generate_episodes_in_file(task, scene_file, per_scene, rng_seed=rng_seed, embodiment=body)
         save_episodes(out, eps)
     except (EpisodeError, SceneError) as exc:
         fail(str(exc))
