@@ -121,6 +121,8 @@ class LiveScene:
         self._edge_labels: list[Any] = []
         self._waypoints: list[tuple[Any, Any]] = []
         gui = self.server.gui
+        # small panel, no share button: the scene is embedded in the console and must stay local
+        gui.configure_theme(control_layout="floating", control_width="small", show_logo=False, show_share_button=False)
         self._status = gui.add_markdown(f"**{label}**: no mission yet")
         show_house = gui.add_checkbox("Show house", True)
         show_map = gui.add_checkbox("Show BEV map", True)

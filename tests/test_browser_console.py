@@ -166,6 +166,10 @@ def test_history_and_review_replay(console):
     with page.expect_response(lambda r: r.url.endswith("/replay") and r.status == 200):
         entry.click()
     assert int(page.input_value("#slider")) == seq
+    # then to the end, where map, robot, trajectory and scene graph are all drawn
+    last = page.locator("#log li").last
+    with page.expect_response(lambda r: r.url.endswith("/replay") and r.status == 200):
+        last.click()
     frame = page.frame_locator("#viser")
     frame.locator("canvas").first.wait_for(timeout=30_000)
     page.wait_for_timeout(2500)  # let WebGL draw the replayed state
