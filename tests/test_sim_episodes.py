@@ -118,6 +118,11 @@ def test_iin_goal_image_shows_the_target_and_is_registered(episodes):
     assert truth is not None
     frac = (truth.instance_ids == e.target_instance_ids[0]).mean()
     assert frac >= 0.02
+    # the goal image stays known for the whole episode, past the recent-frame buffer
+    for _ in range(70):
+        world.truth.register_frame(np.zeros((4, 4, 3), np.uint8) + _ % 200, np.zeros((4, 4), np.int32))
+    assert world.truth.lookup(goal.image) is not None and world.truth.lookup(goal.image.copy()) is not None
+    assert world.truth.lookup(goal.image[100:200, 100:200]).offset == (100, 100)
     cat_goal = [x for x in episodes["objectnav"]][0].goal(world)
     assert cat_goal.kind == "category" and cat_goal.category in OBJECTNAV_CATEGORIES
 

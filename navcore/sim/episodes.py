@@ -80,7 +80,7 @@ class Episode:
             if self.goal_image_pose is None:
                 raise EpisodeError(f"episode {self.episode_id}: iin episode without a goal image pose")
             x, y, yaw = self.goal_image_pose
-            res = world.render(Pose2D(x, y, yaw), goal_camera(), register=True)
+            res = world.render(Pose2D(x, y, yaw), goal_camera(), register=True, pin=True)  # outlives the frame buffer
             return Goal("image", image=res.rgb)
         raise EpisodeError(f"episode {self.episode_id}: unknown task {self.task!r}")
 

@@ -55,6 +55,8 @@ class GroundTruth:
         self.scene = scene
         self._objects = {o.instance_id: o for o in scene.objects}
         self._frames: OrderedDict[int, tuple[np.ndarray, FrameTruth]] = OrderedDict()
+        # frames that must outlive the recent-frame buffer (an episode's goal image)
+        self._pinned: dict[int, tuple[np.ndarray, FrameTruth]] = {}
         self._by_hash: dict[str, int] = {}
         self._max = max_frames
         self._next_key = 0
@@ -95,13 +97,15 @@ class GroundTruth:
         camera: CameraSpec | None = None,
         depth: np.ndarray | None = None,
         frame_id: int = -1,
+        pinned: bool = False,
     ) -> None:
+        """Remember a frame's truth. ``pinned`` frames (goal images) are never evicted."""
         truth = FrameTruth(instance_ids.astype(np.int32, copy=False), pose, camera, depth, (0, 0), rgb.shape[:2], frame_id)
         content = _content_key(rgb)
         with self._lock:
             key = self._next_key
             self._next_key += 1
-            self._frames[key] = (rgb, truth)
+            (self._pinned if pinned else self._frames)[key] = (rgb, truth)
             self._by_hash[content] = key
             evicted = []
             while len(self._frames) > self._max:
@@ -109,13 +113,14 @@ class GroundTruth:
         for old_rgb in evicted:  # hashing outside the lock; a stale hash entry is only a miss
             old = _content_key(old_rgb)
             with self._lock:
-                if self._by_hash.get(old, -1) not in self._frames:
+                k = self._by_hash.get(old, -1)
+                if k not in self._frames and k not in self._pinned:
                     self._by_hash.pop(old, None)
 
     def lookup(self, image: np.ndarray) -> FrameTruth | None:
         """Truth for a registered frame or a sliced crop of one; None if unknown."""
         with self._lock:
-            frames = list(self._frames.values())
+            frames = list(self._pinned.values()) + list(self._frames.values())
         for rgb, truth in reversed(frames):
             if image is rgb:
                 return truth
@@ -131,5 +136,5 @@ class GroundTruth:
         content = _content_key(image)
         with self._lock:
             key = self._by_hash.get(content)
-            hit = self._frames.get(key) if key is not None else None
+            hit = (self._frames.get(key) or self._pinned.get(key)) if key is not None else None
         return hit[1] if hit is not None else None

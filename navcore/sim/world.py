@@ -300,13 +300,15 @@ class World:
         keep = ranges < self.embodiment.lidar_range
         return np.stack([ranges[keep] * np.cos(angles[keep]), ranges[keep] * np.sin(angles[keep])], 1).astype(np.float32)
 
-    def render(self, pose: Pose2D | None = None, camera: CameraSpec | None = None, register: bool = True) -> RenderResult:
-        """Render a view (default: the robot's camera at its pose) and register it with the truth."""
+    def render(self, pose: Pose2D | None = None, camera: CameraSpec | None = None, register: bool = True,
+               pin: bool = False) -> RenderResult:
+        """Render a view (default: the robot's camera at its pose) and register it with the truth
+        (``pin``: keep it registered for the whole episode, as goal images must be)."""
         pose = pose or self.pose
         camera = camera or self.embodiment.camera()
         res = self.renderer.render(pose, camera)
         if register:
-            self.truth.register_frame(res.rgb, res.instance_ids, pose, camera, res.depth, self.frame_id)
+            self.truth.register_frame(res.rgb, res.instance_ids, pose, camera, res.depth, self.frame_id, pinned=pin)
         return res
 
     def observe(self) -> Observation:
