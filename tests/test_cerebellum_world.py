@@ -1,0 +1,80 @@
+"""The training world: ray casts, footprint contact and episodes on known maps."""
+
+import math
+
+import numpy as np
+import pytest
+
+from navcore.cerebellum.env import EpisodeSpec, NavEnv
+from navcore.cerebellum.maps import GridMap, distance_field
+from navcore.cerebellum.world import BatchWorld, point_rect_distance
+
+
+def box_room(n=128, res=0.05, wall=2):
+    occ = np.zeros((n, n), bool)
+    occ[:wall], occ[-wall:], occ[:, :wall], occ[:, -wall:] = True, True, True, True
+    return occ
+
+
+def test_scan_matches_walls_of_a_square_room():
+    occ = box_room()
+    w = BatchWorld(1, occ.shape, 0.05, max_people=1)
+    w.edt[0] = distance_field(occ, 0.05)
+    w.pose[0] = (3.2, 3.2, 0.0)  # centre of a 6.4 m room whose walls are 0.1 m thick
+    r = w.scan()[0]
+    ang = w.beam_angles
+    # the distance to the inner wall face along each beam
+    expect = np.minimum(3.1 / np.maximum(np.abs(np.cos(ang)), 1e-9), 3.1 / np.maximum(np.abs(np.sin(ang)), 1e-9))
+    assert np.median(np.abs(r - expect)) < 0.05
+    assert np.abs(r - expect).max() < 0.15
+
+
+def test_people_are_seen_and_touch_the_footprint():
+    occ = box_room()
+    w = BatchWorld(1, occ.shape, 0.05, max_people=1)
+    w.edt[0] = distance_field(occ, 0.05)
+    w.pose[0] = (2.0, 3.2, 0.0)
+    w.body[0] = (0.3, 0.3, 0.2)
+    w.p_a[0, 0] = w.p_b[0, 0] = (3.0, 3.2)
+    w.p_r[0, 0], w.p_on[0, 0] = 0.25, True
+    front = w.scan()[0][np.argmin(np.abs(w.beam_angles))]
+    assert front == pytest.approx(0.75, abs=0.02)
+    assert w.footprint_clearance()[0] == pytest.approx(0.45, abs=0.01)
+    w.pose[0] = (2.5, 3.2, 0.0)  # nose 0.05 m into the person
+    assert w.footprint_clearance()[0] < 0
+
+
+def test_footprint_of_a_long_body_hits_a_wall_its_centre_does_not():
+    occ = box_room()
+    w = BatchWorld(1, occ.shape, 0.05)
+    w.edt[0] = distance_field(occ, 0.05)
+    w.body[0] = (0.8, 0.2, 0.15)  # 0.8 m from the drive centre to the nose
+    w.pose[0] = (5.7, 3.2, 0.0)  # centre 0.6 m from the wall face at x = 6.3
+    assert w.footprint_clearance()[0] < 0
+    w.pose[0] = (5.7, 3.2, math.pi / 2)  # turned sideways: clear
+    assert w.footprint_clearance()[0] > 0.3
+
+
+def test_point_rect_distance():
+    d = point_rect_distance(np.array([1.0, 0.0, -0.5, 0.1]), np.array([0.0, 0.5, 0.0, 0.0]), 0.4, 0.3, 0.2)
+    np.testing.assert_allclose(d, [0.6, 0.3, 0.2, -0.2])  # inside: depth to the nearest side
+
+
+def test_episode_has_a_geodesic_path_and_ends_in_success_or_collision():
+    occ = box_room()
+    grid = GridMap(occ, 0.05)
+    body = np.array([0.25, 0.25, 0.2, 0.8, 1.5, 1.5, 3.0])
+    env = NavEnv(2, lambda i, rng: EpisodeSpec(grid, body, 0, 0, False, (0, 0), 360.0, False, 2.0),
+                 seed=0, grid_shape=occ.shape)
+    env.reset()
+    assert (env.geodesic >= 3.0).all() and (env.geodesic <= 10.0).all()
+    ends = []
+    for _ in range(400):
+        g = env.goal_robot_frame(np.arange(2), env.subgoal)
+        ang = np.arctan2(g[:, 1], g[:, 0])
+        cmd = np.stack([np.where(np.abs(ang) < 0.4, 0.8, 0.0), np.clip(2 * ang, -1.5, 1.5)], 1)
+        *_, outcomes = env.step_velocity(cmd)
+        ends += outcomes
+        if len(ends) >= 4:
+            break
+    assert ends and all(o.success for o in ends)  # an empty room: pure pursuit always arrives
