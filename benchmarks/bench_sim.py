@@ -114,9 +114,10 @@ def main() -> None:
         eps = generate_episodes(task, range(100, 100 + args.houses), 5, rng_seed=1)
         gen[task] = {"s_per_scene": round((time.perf_counter() - t) / args.houses, 3), "episodes": len(eps)}
     t = time.perf_counter()
-    for s in range(args.houses):
+    n_houses = 20  # houses range from 3 to 8 rooms: average over enough of them
+    for s in range(n_houses):
         generate_house(200 + s)
-    house_s = (time.perf_counter() - t) / args.houses
+    house_s = (time.perf_counter() - t) / n_houses
 
     render = _ms(render_t)
     step = _ms(disc)
