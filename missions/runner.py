@@ -93,7 +93,7 @@ class MissionRunner:
         self._thread.start()
 
     def shutdown(self, timeout: float = 10.0) -> None:
-        """Cancel the running mission (it ends ``canceled``), leave queued ones queued."""
+        """Stop the running mission (it ends ``interrupted``), leave queued ones queued for the next start."""
         self._stopping.set()
         with self._lock:
             if self._current is not None:
@@ -284,7 +284,9 @@ class MissionRunner:
             self.last_error = traceback.format_exc()
             print(f"mission {mid} raised:\n{self.last_error}", file=sys.stderr)
         with self._lock:
-            if is_stopped(control):
+            if self._stopping.is_set() and is_canceled(control):
+                status, message = "interrupted", "the server shut down while this mission ran; its events up to then are kept"
+            elif is_stopped(control):
                 status, message = "canceled", "emergency stop by the operator"
             elif is_canceled(control):
                 status, message = "canceled", "canceled by the operator"

@@ -178,3 +178,14 @@ def test_scenes_vocabulary_health(client):
     m = submit(client, goal={"kind": "category", "category": "umbrella stand"}, scene={"scene_id": scenes[1]["scene_id"]})
     assert m["goal"]["category"] == "umbrella stand" and m["scene"] == {"seed": scenes[1]["seed"]}
     wait_status(client, m["id"])
+
+
+def test_graceful_shutdown_interrupts_the_running_mission_and_keeps_the_queue(make_client, tmp_path):
+    client = make_client(scripted_step_s=0.05, data_dir=tmp_path / "d1")
+    a, b = submit(client)["id"], submit(client)["id"]
+    wait_status(client, a, {"running"})
+    client.__exit__(None, None, None)  # the lifespan ends: runner shutdown
+    again = make_client(scripted_step_s=0.01, data_dir=tmp_path / "d1")
+    ma = again.get(f"/api/v1/missions/{a}").json()
+    assert ma["status"] == "interrupted" and "shut down" in ma["message"]
+    assert wait_status(again, b)["status"] == "succeeded", "the queued mission ran after the restart"
