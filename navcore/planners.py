@@ -9,8 +9,9 @@ The FMM follower is the paper's simulation protocol: Habitat's discrete
 actions (``move_forward`` 0.25 m, ``turn_left`` / ``turn_right`` 30 deg). It
 computes a Fast Marching distance field from the goal region over the BEV map
 inflated by the body (unknown space counts as traversable, as in SemExp and
-VLFM), picks the lowest-distance cell ``lookahead`` metres around the robot
-and turns toward it or steps forward.
+VLFM), cropped to a window around robot and goal, and picks greedily among
+the headings one 30 deg turn apart the step that lowers that distance most
+while keeping clearance (see :meth:`FMMFollower.plan`).
 
 The DRL and DWA planners (``navcore.cerebellum.planner``) steer with velocity
 commands toward a sub-goal ``subgoal_distance`` metres along the same FMM
@@ -64,17 +65,20 @@ class FMMFollower:
         key = (bev.version, round(target_xy[0], 2), round(target_xy[1], 2), self.goal_radius)
         if key == self._cache_key and self._cache is not None:
             return self._cache
-        grid = traversable_grid(bev, self.fmm_cell, self.inflation, self.cfg.unknown_traversable,
-                                keep_clear=robot_xy, include=[target_xy])
-        tx, ty = grid.to_cell(*target_xy)
-        field = np.full(grid.free.shape, np.inf)
-        for extra in (0.0, 0.3, 0.6):  # a goal deep inside an obstacle: widen the region
-            src = disk_mask(grid.free.shape, tx, ty, (self.goal_radius + extra) / grid.res) & grid.free
-            if src.any():
-                field = distance_field(grid, src)
-                cx, cy = grid.to_cell(*robot_xy)
-                if grid.inside(cx, cy) and math.isfinite(field[cy, cx]):
-                    break
+        for window in (self.cfg.window_margin, None):  # the local window first, the whole map if that fails
+            grid = traversable_grid(bev, self.fmm_cell, self.inflation, self.cfg.unknown_traversable,
+                                    keep_clear=robot_xy, include=[target_xy], window=window)
+            tx, ty = grid.to_cell(*target_xy)
+            cx, cy = grid.to_cell(*robot_xy)
+            field = np.full(grid.free.shape, np.inf)
+            for extra in (0.0, 0.3, 0.6):  # a goal deep inside an obstacle: widen the region
+                src = disk_mask(grid.free.shape, tx, ty, (self.goal_radius + extra) / grid.res) & grid.free
+                if src.any():
+                    field = distance_field(grid, src)
+                    if grid.inside(cx, cy) and math.isfinite(field[cy, cx]):
+                        break
+            if grid.inside(cx, cy) and math.isfinite(field[cy, cx]):
+                break
         self._cache_key, self._cache = key, (grid, field)
         return grid, field
 

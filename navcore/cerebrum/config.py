@@ -31,10 +31,10 @@ class MapConfig:
 
 @dataclass(frozen=True)
 class FrontierConfig:
-    min_segment_cells: int = 12  # frontier segments smaller than 0.6 m at 5 cm are noise
+    min_segment_cells: int = 8  # frontier segments under 0.4 m at 5 cm are noise; a door seen edge-on is ~0.4 m
     info_radius: float = 2.0  # m; unknown area within this of a frontier is what a view there reveals
     eps: float = 0.5  # m; keeps J finite for a frontier at the robot and damps very near ones
-    visited_radius: float = 1.0  # m; M_vis = 0 for frontiers within this of a visited pose
+    visited_radius: float = 0.5  # m; M_vis = 0 for frontiers within this of a visited pose (1 m masked doors the robot passed facing away)
     reached_radius: float = 0.6  # m; a frontier goal this close counts as reached
     recompute_every: int = 5  # steps; frontiers are also recomputed when the goal is reached/lost
     fmm_cell: float = 0.05  # m; FMM on the map's own cells, cropped to the known area (bench_cerebrum.py)
@@ -77,11 +77,11 @@ class PlannerConfig:
     # frames with its corners at the inscribed radius, while the full
     # circumscribed radius closes 0.85 m doors for long bodies such as the Go2.
     inflation_margin: float = 0.03  # m; engineering choice
-    lookahead: float = 0.5  # m; the follower heads to the lowest-distance cell this far out
     turn_tolerance_deg: float = 15.0  # half of Habitat's 30 deg turn: turning more would overshoot
     unknown_traversable: bool = True  # plan through unknown space (optimistic, as SemExp / VLFM do)
     clearance_weight: float = 0.5  # m of path traded per m of clearance when picking the next cell
     forward_step: float = 0.25  # m; Habitat's move_forward
+    window_margin: float = 2.5  # m around robot and goal the planner's FMM covers (the whole map if no path)
 
 
 @dataclass(frozen=True)

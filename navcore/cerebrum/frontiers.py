@@ -79,16 +79,24 @@ def traversable_grid(
     keep_clear: tuple[float, float] | None = None,
     margin_m: float = 2.0,
     include: list[tuple[float, float]] | None = None,
+    window: float | None = None,
 ) -> TraversableGrid:
     """Downsample the BEV map to ``cell`` m, inflate obstacles by ``inflation`` m.
 
     ``keep_clear``: a world point (the robot) whose body-sized disk is never
     marked blocked by inflation -- a robot that brushed a wall must still be
     able to plan away from it. ``include``: world points the crop must contain.
+    ``window``: also cut the crop to the points' bounding box plus this margin
+    (m) -- a planner needs the map between the robot and its goal, not the house.
     """
     factor = max(1, int(round(cell / bev.res)))
     iy0, iy1, ix0, ix1 = bev.known_bbox(margin_cells=int(margin_m / bev.res))
     pts = list(include or []) + ([keep_clear] if keep_clear else [])
+    if window is not None and pts:
+        wx0, wy0 = bev.world_to_cell(min(p[0] for p in pts) - window, min(p[1] for p in pts) - window)
+        wx1, wy1 = bev.world_to_cell(max(p[0] for p in pts) + window, max(p[1] for p in pts) + window)
+        iy0, iy1 = max(iy0, int(wy0)), min(iy1, int(wy1) + 1)
+        ix0, ix1 = max(ix0, int(wx0)), min(ix1, int(wx1) + 1)
     for px, py in pts:
         cx, cy = bev.world_to_cell(px, py)
         m = int(1.0 / bev.res)

@@ -108,6 +108,12 @@ class SpatialLayer:
             self.bev, grid, field, self.cfg.frontier, use_utility=self.cfg.frontier_utility,
             blacklist=self.frontier_blacklist,
         )
+        if not self.frontiers and self.cfg.frontier_utility:
+            # M_vis only ranks: a frontier the robot passed facing away still leads somewhere,
+            # so before exploration counts as exhausted the masked ones come back, nearest first
+            self.frontiers = extract_frontiers(
+                self.bev, grid, field, self.cfg.frontier, use_utility=False, blacklist=self.frontier_blacklist,
+            )
         return self.frontiers
 
     def blacklist_frontier(self, x: float, y: float) -> None:
