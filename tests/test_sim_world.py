@@ -168,3 +168,37 @@ def test_free_poses_for_long_bodies_and_backing_out_of_an_overlap():
     assert not r.collided and stuck.pose.x == pytest.approx(5.4) and not stuck.collides(stuck.pose)
     nose_in = World(box, GO2, Pose2D(5.65, 2.0, 0.0))
     assert nose_in.step_discrete(DiscreteAction.MOVE_FORWARD).collided and nose_in.pose.x == pytest.approx(5.65)
+
+
+def test_sliding_along_a_wall_is_opt_in():
+    from navcore.sim.world import WorldConfig
+
+    # heading 30 deg into the north wall (face at y = 3.95): blocked, or sliding east along it
+    start = Pose2D(2.0, 3.6, math.radians(30))
+    plain = World(box_room(), HABITAT, start)
+    for _ in range(3):
+        plain.step_discrete(DiscreteAction.MOVE_FORWARD)
+    slide = World(box_room(), HABITAT, start, config=WorldConfig(allow_sliding=True))
+    for _ in range(3):
+        slide.step_discrete(DiscreteAction.MOVE_FORWARD)
+    assert plain.collisions >= 1 and slide.collisions >= 1  # a slide is still a collision
+    assert slide.pose.x > plain.pose.x + 0.2  # it kept going along the wall
+    assert not slide.collides(slide.pose) and slide.pose.y <= 3.95 - 0.18 + 1e-9
+
+
+def test_sensor_noise_is_seeded_and_off_by_default():
+    from navcore.sim.world import WorldConfig
+
+    scene = generate_house(0)
+    base = World(scene, HABITAT, Pose2D(0, 0, 0))
+    x, y = base.sample_navigable(np.random.default_rng(2))
+    clean = World(scene, HABITAT, Pose2D(x, y, 0.0)).observe()
+    cfg = WorldConfig(depth_noise=0.02, rgb_noise=4.0)
+    a = World(scene, HABITAT, Pose2D(x, y, 0.0), seed=5, config=cfg)
+    oa = a.observe()
+    ob = World(scene, HABITAT, Pose2D(x, y, 0.0), seed=5, config=cfg).observe()
+    assert np.array_equal(oa.depth, ob.depth) and np.array_equal(oa.rgb, ob.rgb)
+    rel = (oa.depth[clean.depth > 0] / clean.depth[clean.depth > 0]) - 1
+    assert abs(rel.std() - 0.02) < 0.004 and (oa.depth[clean.depth == 0] == 0).all()
+    assert 2.0 < np.abs(oa.rgb.astype(int) - clean.rgb.astype(int)).mean() < 6.0
+    assert a.truth.lookup(oa.rgb) is not None  # the noisy image is what the truth knows

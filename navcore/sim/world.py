@@ -43,6 +43,13 @@ class WorldConfig:
     move_substep: float = 0.05  # m between collision checks along a move (one cell)
     turn_substep: float = math.radians(5.0)  # rad between collision checks while turning
     lidar_obstacle_height: float = 2.0  # m, the occupancy is extruded this high for the lidar
+    # habitat-lab's default lets a blocked step slide along the wall; the paper's
+    # collision counts and our tests use plain blocking, so sliding is opt-in
+    allow_sliding: bool = False
+    # sensor noise, off by default: depth *= 1 + N(0, depth_noise) (RealSense D455 is
+    # ~2 % at 4 m), RGB += N(0, rgb_noise) grey levels; seeded by the world's seed
+    depth_noise: float = 0.0
+    rgb_noise: float = 0.0
 
 
 class _SceneCache:
@@ -200,6 +207,22 @@ class World:
             last, overlap = p, n
         return last, False
 
+    def _slide(self, start: Pose2D, stopped_at: Pose2D, dx: float, dy: float, n: int) -> Pose2D:
+        """Continue a blocked move along the wall: the longer free part of its x-only or y-only motion."""
+        best, best_d = stopped_at, math.hypot(stopped_at.x - start.x, stopped_at.y - start.y)
+        for ax, ay in ((dx, 0.0), (0.0, dy)):
+            if math.hypot(ax, ay) < 1e-9:
+                continue
+            saved = self.pose
+            self.pose = stopped_at
+            rest = [Pose2D(stopped_at.x + ax * k / n, stopped_at.y + ay * k / n, start.yaw) for k in range(1, n + 1)]
+            cand, _ = self._advance(rest)
+            self.pose = saved
+            d = math.hypot(cand.x - start.x, cand.y - start.y)
+            if d > best_d + 1e-9 and math.hypot(cand.x - start.x, cand.y - start.y) <= math.hypot(dx, dy) + 1e-9:
+                best, best_d = cand, d
+        return best
+
     def sample_free_pose(self, rng: np.random.Generator | None = None, tries: int = 200) -> Pose2D:
         """A pose on the main navigable floor where the whole footprint is free (any body shape)."""
         rng = rng if rng is not None else self.rng
@@ -243,6 +266,8 @@ class World:
             c, s = math.cos(p.yaw), math.sin(p.yaw)
             poses = [Pose2D(p.x + c * cfg.forward_step * k / n, p.y + s * cfg.forward_step * k / n, p.yaw) for k in range(1, n + 1)]
             new, hit = self._advance(poses)
+            if hit and cfg.allow_sliding:
+                new = self._slide(p, new, cfg.forward_step * c, cfg.forward_step * s, n)
             return self._commit(new, hit)
         if action in (DiscreteAction.TURN_LEFT, DiscreteAction.TURN_RIGHT):
             sign = 1.0 if action == DiscreteAction.TURN_LEFT else -1.0
@@ -314,9 +339,19 @@ class World:
     def observe(self) -> Observation:
         camera = self.embodiment.camera()
         self.frame_id += 1
-        res = self.render(self.pose, camera)
+        cfg = self.config
+        res = self.render(self.pose, camera, register=cfg.rgb_noise <= 0)  # noisy frames register below
+        rgb, depth = res.rgb, res.depth
+        if cfg.depth_noise > 0:
+            depth = (depth * (1.0 + self.rng.normal(0.0, cfg.depth_noise, depth.shape))).astype(np.float32)
+            depth[res.depth <= 0] = 0.0
+        if cfg.rgb_noise > 0:
+            noisy = rgb.astype(np.float32) + self.rng.normal(0.0, cfg.rgb_noise, rgb.shape)
+            rgb = np.clip(noisy, 0, 255).astype(np.uint8)
+            # the truth must know the image the robot reports
+            self.truth.register_frame(rgb, res.instance_ids, self.pose, camera, depth, self.frame_id)
         return Observation(
-            rgb=res.rgb, depth=res.depth, pose=self.pose, camera=camera, time=self.time,
+            rgb=rgb, depth=depth, pose=self.pose, camera=camera, time=self.time,
             points=self.lidar_points(), velocity=self.velocity, frame_id=self.frame_id,
         )
 
