@@ -1,9 +1,11 @@
 """RGB, depth and instance ids by ray casting (open3d ``RaycastingScene``).
 
-One ray per pixel through a pinhole camera mounted on the robot
-(``navcore.geometry`` conventions: camera x right, y down, z forward). Rays
-are *unnormalised* with camera-frame z = 1, so open3d's ``t_hit`` is already
-depth along the optical axis (a normalised ray would give range instead).
+Rays through a pinhole camera mounted on the robot (``navcore.geometry``
+conventions: camera x right, y down, z forward). Rays are *unnormalised* with
+camera-frame z = 1, so open3d's ``t_hit`` is already depth along the optical
+axis (a normalised ray would give range instead). By default only ~30 % of
+the pixels are cast; the rest take exact depths from the planes of the
+triangles around them (``Renderer._trace``).
 
 Shading: Lambert from a fixed sky light plus a head light, and per-material
 surface patterns (wood grain, fabric weave, brushed metal, stone speckle,
@@ -36,7 +38,8 @@ class RenderConfig:
     ceiling: bool = True
     max_depth: float = 0.0  # m; 0 keeps every return (real RGB-D cameras clip at ~10 m)
     # Cast every second row/column, fill planar cells exactly, re-cast the rest:
-    # ~2x fewer rays at 640x480 (benchmarks/bench_sim.py); False = one ray per pixel.
+    # 29 % of the rays at 640x480, about half the render time (benchmarks/bench_sim.py);
+    # False = one ray per pixel.
     adaptive: bool = True
 
 
@@ -124,7 +127,7 @@ class Renderer:
         self._rs.add_triangles(o3d.core.Tensor(self.soup.vertices), o3d.core.Tensor(self.soup.triangles))
         self._ray_cache: dict[CameraIntrinsics, dict[str, np.ndarray]] = {}
         self.last_recast_fraction = 1.0  # rays cast / pixels in the last adaptive render
-        # worlds on one scene share this renderer (and its ray buffers): one frame at a time
+        # worlds on one scene share this renderer (and its ray caches): one frame at a time
         self._lock = threading.Lock()
         sun = np.asarray(self.config.sun_dir, np.float32)
         self._sun = sun / np.linalg.norm(sun)
