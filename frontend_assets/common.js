@@ -41,15 +41,26 @@ function goalText(goal) {
 function badge(status) { return el("span", { class: "badge " + status, "data-status": status, text: status }); }
 function artifactUrl(missionId, sha) { return `${API}/missions/${missionId}/artifacts/${sha}`; }
 
+function healthText(h) {
+  return `missions run on ${h.source === "sim" ? "the embedded simulator" : "the SCRIPTED demo source"} · VLM ${h.vlm} · robot ${h.robot} · ` +
+    (h.running ? "1 running · " : "idle · ") + `${h.queue_length} queued`;
+}
+
 async function initHeader(current) {
   const nav = document.querySelector("header.top nav");
   for (const [href, name] of [["/", "Console"], ["/missions", "History"]]) {
     nav.append(el("a", { href, "aria-current": href === current ? "page" : null, text: name }));
   }
   const box = document.querySelector("header.top .health");
+  const status = el("span", {});
+  box.replaceChildren(status);
   try {
     const h = await api("/health");
-    box.textContent = `missions run on ${h.source === "sim" ? "the embedded simulator" : "the SCRIPTED demo source"} · VLM ${h.vlm} · robot ${h.robot} · queue ${h.queue_length}`;
+    status.textContent = healthText(h);
+    // keep the queue and the server's reachability honest while the page is open
+    setInterval(async () => {
+      try { status.textContent = healthText(await api("/health")); } catch (e) { status.textContent = "server unreachable: " + e.message; }
+    }, 5000);
     if (h.auth_required) {
       const input = el("input", { type: "password", placeholder: "API token", "aria-label": "API token", value: token() });
       input.addEventListener("change", () => localStorage.setItem("fsunav-token", input.value.trim()));
@@ -57,7 +68,7 @@ async function initHeader(current) {
     }
     return h;
   } catch (e) {
-    box.textContent = "server unreachable: " + e.message;
+    status.textContent = "server unreachable: " + e.message;
     return null;
   }
 }

@@ -87,6 +87,8 @@ async function init() {
     `created ${when(m.created_at)} · ran ${fmt(m.duration_s, 1)} s`];
   if (m.source === "scripted") lines.push("scripted demo source (not the real navigator)");
   if (m.message) lines.push(m.message);
+  if (m.status === "queued") lines.push(`waiting in the queue${m.queue_position ? " at position " + m.queue_position : ""}: nothing recorded yet`);
+  else if (["running", "paused", "canceling"].includes(m.status)) lines.push("still in progress: this page shows the events recorded when it loaded (reload for more, or follow it live on the console)");
   $("r-info").replaceChildren(...lines.flatMap((p, i) => (i ? [el("br"), p] : [p])), el("br"),
     el("a", { href: m.links.export, text: "export as JSON Lines" }));
   if (m.goal.kind === "image" && m.goal.image_id) { $("r-goal-image").src = `${API}/goal-images/${m.goal.image_id}`; $("r-goal-image").hidden = false; }
@@ -97,6 +99,7 @@ async function init() {
     const li = logEntry(missionId, ev);
     if (li) { li.tabIndex = 0; li.addEventListener("click", () => goTo(ev.seq)); li.addEventListener("keydown", (e) => { if (e.key === "Enter") goTo(ev.seq); }); log.append(li); }
   }
+  if (!log.children.length) log.append(el("li", { text: "no decisions recorded" }));
   const slider = $("slider");
   slider.min = events.length ? events[0].seq : 0; slider.max = events.length ? events[events.length - 1].seq : 0;
   slider.addEventListener("input", () => goTo(Number(slider.value)));
