@@ -100,7 +100,7 @@ def _make_textures() -> tuple[np.ndarray, np.ndarray]:
     tex[MATERIAL_IDS["floor_tile"]] = np.where(grout, 0.65, 0.95 + 0.05 * _hash_noise(cells(U, 2), cells(V, 2)))
     tex[MATERIAL_IDS["leather"]] = 0.86 + 0.08 * np.sin(two_pi * 2 * U) * np.sin(two_pi * 2 * V) + 0.05 * _hash_noise(cells(U, 36), cells(V, 36))
     tex[MATERIAL_IDS["stone"]] = 0.8 + 0.25 * _hash_noise(cells(U, 54), cells(V, 54))
-    tex[MATERIAL_IDS["plaster"]] = 0.96 + 0.04 * _hash_noise(cells(U, 12), cells(V, 12))
+    tex[MATERIAL_IDS["plaster"]] = 0.97 + 0.025 * _hash_noise(cells(U, 40), cells(V, 40))  # fine, faint: no visible blocks up close
     # gloss: strength x cos^power of the head-light angle (Blinn-Phong, view = light direction)
     gloss = {"wood": (0.06, 8), "floor_wood": (0.06, 8), "metal": (0.55, 24), "plastic": (0.22, 12), "ceramic": (0.45, 40),
              "floor_tile": (0.25, 30), "leather": (0.15, 10), "glass": (0.8, 60), "stone": (0.1, 8)}
