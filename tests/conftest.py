@@ -1,4 +1,7 @@
-"""Fixtures for the console tests: an app on a temp data dir, a real uvicorn on a free port."""
+"""Fixtures for the console tests: an app on a temp data dir, a real uvicorn on a free port.
+
+Imports of the app happen inside the helpers, so other test modules collect
+without loading the web stack."""
 
 from __future__ import annotations
 
@@ -13,9 +16,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
-
-from app.main import create_app
-from app.settings import Settings
 
 TERMINAL = {"succeeded", "failed", "canceled", "interrupted"}
 
@@ -53,7 +53,9 @@ def wait_status(client, mission_id: str, statuses=TERMINAL, timeout: float = 20.
     return wait_for(check, timeout, what=f"mission {mission_id} to reach {sorted(statuses)}")
 
 
-def scripted_settings(data_dir: Path, **kw) -> Settings:
+def scripted_settings(data_dir: Path, **kw):
+    from app.settings import Settings
+
     base = dict(data_dir=data_dir, live=False, source="scripted", scripted_step_s=0.01, realtime=True)
     base.update(kw)
     return Settings(**base)
@@ -63,6 +65,8 @@ def scripted_settings(data_dir: Path, **kw) -> Settings:
 def make_client(tmp_path: Path):
     """make_client(**settings) -> a TestClient (lifespan running) over a fresh data dir."""
     from fastapi.testclient import TestClient
+
+    from app.main import create_app
 
     opened = []
 
@@ -83,9 +87,11 @@ def client(make_client):
 
 
 @contextmanager
-def running_server(settings: Settings) -> Iterator[str]:
+def running_server(settings) -> Iterator[str]:
     """A real uvicorn serving the app on a free loopback port, in a thread; yields its base URL."""
     import uvicorn
+
+    from app.main import create_app
 
     settings.port = free_port()
     server = uvicorn.Server(uvicorn.Config(create_app(settings), host="127.0.0.1", port=settings.port,
