@@ -245,7 +245,7 @@ class MissionRunner:
         try:
             mission = self._build(rec)
         except Exception as exc:  # a bad spec found late (unknown scene, model missing): fail, say why
-            bus.subscribe(self._store_writer(mid))
+            bus.subscribe(self._store_writer(mid, rec.last_seq))
             msg = f"could not start the mission: {exc}"
             bus.publish(MissionStatusData(status="failed", message=msg))
             self.store.set_status(mid, "failed", ended_at=time.time(), message=msg,
@@ -261,7 +261,7 @@ class MissionRunner:
             elif ev.type == "mission.status":
                 last_status[0] = ev.data.get("status", "")
 
-        bus.subscribe(self._store_writer(mid))
+        bus.subscribe(self._store_writer(mid, rec.last_seq))
         bus.subscribe(track)
         scene = getattr(mission, "scene", None)
         rec = self.store.get_mission(mid) or rec
@@ -311,15 +311,39 @@ class MissionRunner:
             except Exception as exc:
                 print(f"observer {obs!r} failed at end: {exc!r}", file=sys.stderr)
 
-    def _store_writer(self, mission_id: str):
-        store = self.store
+    def _store_writer(self, mission_id: str, start_seq: int = 0):
+        return OrderedStoreWriter(self.store, mission_id, start_seq)
 
-        def write(ev: Event, blobs: Mapping[str, bytes]) -> None:
-            # committed as it happens: a kill loses at most this event
-            store.append_events(mission_id, [ev], blobs)
 
-        write.__name__ = "store_writer"
-        return write
+class OrderedStoreWriter:
+    """Commits a mission's events in sequence order, each as it happens.
+
+    The bus numbers events under its lock but calls subscribers outside it, so
+    two publishing threads (the control loop and a VLM worker) can deliver
+    seq 11 before seq 10. An SSE reader that saw 11 committed first would skip
+    10 for good; holding 11 back until 10 is in keeps the log gap-free.
+    """
+
+    __name__ = "store_writer"
+
+    def __init__(self, store: Store, mission_id: str, start_seq: int = 0) -> None:
+        self.store, self.mission_id = store, mission_id
+        self._next = start_seq + 1
+        self._pending: dict[int, tuple[Event, Mapping[str, bytes]]] = {}
+        self._lock = threading.Lock()
+
+    def __call__(self, ev: Event, blobs: Mapping[str, bytes]) -> None:
+        with self._lock:
+            self._pending[ev.seq] = (ev, blobs)
+            batch: list[Event] = []
+            merged: dict[str, bytes] = {}
+            while self._next in self._pending:
+                e, b = self._pending.pop(self._next)
+                batch.append(e)
+                merged.update(b)
+                self._next += 1
+            if batch:
+                self.store.append_events(self.mission_id, batch, merged)
 
 
 def decode_goal_image(data: bytes):

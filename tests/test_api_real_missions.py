@@ -41,9 +41,17 @@ def test_real_mission_cancel_and_pause(make_client):
     seq = c.get(f"/api/v1/missions/{m['id']}").json()["last_seq"]
     wait_for(lambda: c.get(f"/api/v1/missions/{m['id']}").json()["last_seq"] == seq, 5, what="the loop to hold")
     assert c.post(f"/api/v1/missions/{m['id']}/resume").json()["status"] == "running"
+    second = c.post("/api/v1/missions", json={"goal": {"kind": "text", "text": "a sofa"}, "scene": {"seed": 2}}).json()
     assert c.post(f"/api/v1/missions/{m['id']}/cancel").status_code == 202
     done = wait_status(c, m["id"], timeout=30)
-    assert done["status"] == "canceled"
+    assert done["status"] == "canceled" and done["message"] == "canceled by the operator"
+    # the next one in the queue starts; the emergency stop halts it at once
+    wait_for(lambda: c.get(f"/api/v1/missions/{second['id']}").json()["last_seq"] > 5, 60, what="the second mission")
+    r = c.post("/api/v1/robot/stop").json()
+    assert r["stopped"] and r["mission_id"] == second["id"]
+    stopped = wait_status(c, second["id"], timeout=30)
+    assert stopped["status"] == "canceled" and "emergency stop" in stopped["message"]
+    assert c.get("/api/v1/robot/state").json()["status"] == "idle"
 
 
 def test_image_goal_from_a_picture_taken_in_the_house(sim_client):

@@ -107,3 +107,31 @@ def test_upgrade_from_the_first_revision_keeps_missions(tmp_path):
     assert store.artifact("ab").meta is None
     rec = store.put_blob(b"\x89PNG\r\n\x1a\nnew", kind="goal_image", meta={"render": "x"})
     assert store.artifact(rec.sha256).meta == {"render": "x"}
+
+
+def test_events_from_two_publishing_threads_are_committed_in_sequence_order(tmp_path):
+    import threading
+
+    from missions.runner import OrderedStoreWriter
+    from navcore.events import EventBus, StepData
+
+    store = Store(tmp_path)
+    m = new_mission(store)
+    bus = EventBus()
+    writer = OrderedStoreWriter(store, m.id)
+    bus.subscribe(writer)
+    gate = threading.Barrier(2)
+
+    def publish(k: int) -> None:
+        gate.wait()
+        for i in range(150):
+            bus.publish(StepData(step=i, x=float(k), y=0.0, yaw=0.0, command="move_forward"))
+
+    threads = [threading.Thread(target=publish, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    con = sqlite3.connect(tmp_path / "fsunav.db")
+    commit_order = [r[0] for r in con.execute("select seq from events order by pk")]
+    assert commit_order == list(range(1, 301)), "a reader polling after_seq never skips an event"
