@@ -7,7 +7,6 @@ then shorter time). Run: ``nice .venv/bin/python benchmarks/tune_dwa.py``.
 
 from __future__ import annotations
 
-import itertools
 import json
 import sys
 from dataclasses import asdict, replace
@@ -24,7 +23,9 @@ EPISODES = int(sys.argv[1]) if len(sys.argv) > 1 else 10
 
 def main() -> None:
     rows = []
-    grid = itertools.product((0.2, 0.6), (0.1, 0.4), (0.03, 0.06))
+    # a first pass (8 configs, stopped for CPU time) found safety 0.03 m clearly better than 0.06 m
+    # (0.85 vs 0.60 success at no collisions); this pass varies the weights at 0.03 m
+    grid = [(0.2, 0.1, 0.03), (0.6, 0.1, 0.03), (0.2, 0.4, 0.03)]
     for w_clear, w_head, safety in grid:
         cfg = replace(DWAConfig(), w_clearance=w_clear, w_heading=w_head, safety=safety)
         res = {r: run_bench("dwa", r, MAPS, EPISODES, seed=11, dwa=cfg) for r in ROBOTS}

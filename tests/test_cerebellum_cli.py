@@ -61,7 +61,7 @@ def test_bench_on_a_real_floor_plan():
         (["--maps", "procedural:5:2"], "need 0 <= A < B"),
         (["--maps", "procedural:x"], "use procedural:A:B"),
         (["--maps", "rosmap:/nonexistent/map.yaml"], "does not exist"),
-        (["--maps", "mesh:foo"], "use procedural:A:B or rosmap"),
+        (["--maps", "mesh:foo"], "use procedural:A:B, house:A:B or rosmap"),
         (["--episodes", "0"], "--episodes must be positive"),
     ],
 )

@@ -38,7 +38,7 @@ def train_command(
 def bench_command(
     planner: str = typer.Option("drl", "--planner", help="drl | dwa | straight"),
     robot: str = typer.Option("go2", "--robot", help="g1 | go2 | wheeled | LxW in metres, e.g. 0.9x0.6"),
-    maps: str = typer.Option("procedural:0:20", "--maps", help="procedural:A:B (held-out seeds) or rosmap:PATH.yaml"),
+    maps: str = typer.Option("procedural:0:20", "--maps", help="procedural:A:B (held-out seeds), house:A:B (simulator houses) or rosmap:PATH.yaml"),
     episodes: int = typer.Option(50, "--episodes", help="Episodes in total."),
     dynamic: bool = typer.Option(False, "--dynamic", help="People cross the robot's path."),
     out: Path = typer.Option(Path("bench.json"), "--out", help="Where the JSON result goes."),

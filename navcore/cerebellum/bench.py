@@ -61,6 +61,14 @@ def parse_maps(spec: str, body: Embodiment) -> list[GridMap]:
             g.name = f"procedural:{s}:{g.name}"
             out.append(g)
         return out
+    if kind == "house":
+        try:
+            a, b = (int(x) for x in rest.split(":"))
+        except ValueError:
+            raise BenchError(f"bad --maps {spec!r}: use house:A:B (simulator house seeds A..B-1)") from None
+        if a < 0 or b <= a:
+            raise BenchError(f"bad --maps {spec!r}: need 0 <= A < B")
+        return _houses(range(a, b))
     if kind == "rosmap":
         if not rest:
             raise BenchError(f"bad --maps {spec!r}: use rosmap:PATH.yaml")
@@ -68,7 +76,24 @@ def parse_maps(spec: str, body: Embodiment) -> list[GridMap]:
             return [load_rosmap(Path(rest))]
         except MapError as exc:
             raise BenchError(str(exc)) from None
-    raise BenchError(f"bad --maps {spec!r}: use procedural:A:B or rosmap:PATH.yaml")
+    raise BenchError(f"bad --maps {spec!r}: use procedural:A:B, house:A:B or rosmap:PATH.yaml")
+
+
+def _houses(seeds: range) -> list[GridMap]:
+    """The simulator's generated houses (navcore.sim.generate) rasterised at 0.05 m, padded to one shape."""
+    from navcore.sim.generate import generate_house
+    from navcore.sim.navgrid import build_occupancy
+
+    grids = []
+    for s in seeds:
+        occ = build_occupancy(generate_house(s), MAP_RES)
+        grids.append(GridMap(np.pad(occ.blocked, 4, constant_values=True), MAP_RES,
+                             (occ.origin[0] - 4 * MAP_RES, occ.origin[1] - 4 * MAP_RES), name=f"house:{s}"))
+    h = max(g.shape[0] for g in grids)
+    w = max(g.shape[1] for g in grids)
+    for g in grids:  # one batch holds one grid shape: pad with walls at the top and right
+        g.occ = np.pad(g.occ, ((0, h - g.shape[0]), (0, w - g.shape[1])), constant_values=True)
+    return grids
 
 
 def _body_array(b: Embodiment) -> np.ndarray:

@@ -37,11 +37,11 @@ class DWAConfig:
     sim_dt: float = 0.25  # s between rollout poses (12 cm apart at 0.5 m/s, under the footprint sampling)
     horizon_base: float = 1.5  # s, plus each rollout's stopping time
     horizon_max: float = 3.5  # s
-    safety: float = 0.05  # m, minimum admissible clearance of the footprint
+    safety: float = 0.03  # m, minimum admissible clearance (tuned: 0.03 beat 0.06, 0.85 vs 0.60 success)
     clearance_cap: float = 0.5  # m; more clearance than this earns nothing
     w_progress: float = 1.0
-    w_heading: float = 0.3
-    w_clearance: float = 0.6
+    w_heading: float = 0.1  # tuned over {0.1, 0.4}
+    w_clearance: float = 0.6  # tuned over {0.2, 0.6}: 0.95 vs 0.85 validation success, no collisions
     w_speed: float = 0.2
     max_points: int = 180  # nearest point per 2 deg sector (the DRL planner pools 4 deg sectors)
     grid_res: float = 0.04  # m, cell of the local distance field the footprint is checked against
@@ -64,22 +64,18 @@ class DWA:
     def rollouts(self, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Poses (S, T, 3) in the current robot frame, a (S, T) mask of steps inside each horizon, first commands (S, 2)."""
         cfg, lim = self.cfg, self.limits
-        s = len(self.targets)
-        cur = np.broadcast_to(np.asarray(vel, dtype=np.float64), (s, 2)).copy()
-        first = accel_limited(self.targets, cur, lim, self.dt)
-        x = np.zeros(s)
-        y = np.zeros(s)
-        th = np.zeros(s)
-        poses = np.zeros((s, self.n_steps, 3))
-        cur = first.copy()
-        for t in range(self.n_steps):
-            v, w = cur[:, 0], cur[:, 1]
-            mid = th + 0.5 * w * cfg.sim_dt
-            x = x + v * cfg.sim_dt * np.cos(mid)
-            y = y + v * cfg.sim_dt * np.sin(mid)
-            th = th + w * cfg.sim_dt
-            poses[:, t] = np.stack([x, y, th], -1)
-            cur = accel_limited(self.targets, cur, lim, cfg.sim_dt)
+        vel = np.asarray(vel, dtype=np.float64)
+        first = accel_limited(self.targets, np.broadcast_to(vel, self.targets.shape), lim, self.dt)
+        # the velocity ramps from the first command toward the target at the acceleration limits:
+        # after k rollout steps it has moved by at most a * k * sim_dt (closed form of repeated clipping)
+        k = np.arange(self.n_steps)[None, :] * cfg.sim_dt
+        v = first[:, :1] + np.clip(self.targets[:, :1] - first[:, :1], -lim[2] * k, lim[2] * k)
+        w = first[:, 1:] + np.clip(self.targets[:, 1:] - first[:, 1:], -lim[3] * k, lim[3] * k)
+        th_end = np.cumsum(w * cfg.sim_dt, axis=1)
+        th_mid = th_end - 0.5 * w * cfg.sim_dt  # midpoint heading of each step
+        x = np.cumsum(v * cfg.sim_dt * np.cos(th_mid), axis=1)
+        y = np.cumsum(v * cfg.sim_dt * np.sin(th_mid), axis=1)
+        poses = np.stack([x, y, th_end], -1)
         horizon = np.minimum(cfg.horizon_base + self.targets[:, 0] / lim[2], cfg.horizon_max)
         mask = (np.arange(1, self.n_steps + 1)[None] * cfg.sim_dt) <= horizon[:, None] + 1e-9
         return poses, mask, first
