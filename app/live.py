@@ -13,6 +13,7 @@ World frame as everywhere: metres, z up, yaw counter-clockwise from +x.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import math
 import sys
@@ -87,7 +88,8 @@ def utility_colors(utils: np.ndarray) -> np.ndarray:
 class LiveScene:
     def __init__(self, host: str, port: int, label: str, config: LiveConfig | None = None) -> None:
         self.cfg = config or LiveConfig()
-        self.server = viser.ViserServer(host=host, port=port, label=label, verbose=False)
+        with contextlib.redirect_stdout(io.StringIO()):  # viser prints a banner even when not verbose
+            self.server = viser.ViserServer(host=host, port=port, label=label, verbose=False)
         self.port = self.server.get_port()  # viser moves to the next free port silently
         self.label = label
         self._lock = threading.RLock()
