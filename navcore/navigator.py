@@ -284,13 +284,14 @@ class Navigator:
 
                 if target.spin or target.source == "none":
                     cmd = DiscreteAction.TURN_LEFT if getattr(self.planner, "discrete", True) else VelocityCommand(0.0, self.robot.embodiment.w_max * 0.5)
-                    status = "ok"
+                    status, path_distance = "ok", None
                 else:
                     if hasattr(self.planner, "goal_radius"):
                         self.planner.goal_radius = target.radius
                     cmd = self.planner.plan(obs, (target.x, target.y), spatial.bev)
                     status = getattr(self.planner, "last_status", "ok")
-                rule.report_progress(step, obs.pose, status)
+                    path_distance = getattr(self.planner, "last_distance", None)
+                rule.report_progress(step, obs.pose, status, path_distance)
                 self._flush(rule)
                 res = self._act(cmd)
                 if res.collided:

@@ -55,6 +55,7 @@ class FMMFollower:
         self.goal_radius = goal_radius  # m; set per target by the navigator
         self.inflation = inflation_radius(embodiment, self.cfg)
         self._blocked: list[tuple[Command, float, float, float]] = []  # recent blocked commands and poses
+        self._heading_goal: tuple[float, tuple[float, float]] | None = None  # (yaw, target) of a turn in progress
         self.last_status = "ok"
         self.last_distance = math.inf  # geodesic m from the robot to the goal region
         self._cache_key: tuple | None = None
@@ -109,6 +110,7 @@ class FMMFollower:
         turn = math.radians(30.0)
         here_clear = self._clear(grid, cx, cy)
         best_k, best_score = None, math.inf
+        admissible: set[int] = set()
         for k in range(-5, 7):  # headings yaw + k * 30 deg, k = 0 is straight ahead
             h = pose.yaw + k * turn
             lx, ly = pose.x + step * math.cos(h), pose.y + step * math.sin(h)
@@ -124,14 +126,26 @@ class FMMFollower:
                      + 0.02 * abs(k))  # a small price per turn keeps the current heading on ties
             if k == 0 and self._was_blocked(DiscreteAction.MOVE_FORWARD, pose):
                 continue
+            admissible.add(k)
             if score < best_score:
                 best_k, best_score = k, score
         if best_k is None:
-            # nothing admissible one step away: head for the lowest cell around and let recovery decide
+            # nothing admissible one step away: turn and let the rule layer's recovery decide
             self.last_status = "unreachable"
+            self._heading_goal = None
             return self._unblocked(DiscreteAction.TURN_LEFT, pose, 1.0)
+        # a turn started toward a heading is finished and followed by a step, unless that
+        # heading became impossible: the map changes with every view, and re-deciding each
+        # step makes the robot sway left-right in front of equally good choices
+        key = (round(target_xy[0], 1), round(target_xy[1], 1))
+        if self._heading_goal is not None and self._heading_goal[1] == key:
+            k_goal = int(round(wrap_angle(self._heading_goal[0] - pose.yaw) / turn))
+            if k_goal in admissible:
+                best_k = k_goal
         if best_k == 0:
+            self._heading_goal = None
             return DiscreteAction.MOVE_FORWARD
+        self._heading_goal = (wrap_angle(pose.yaw + best_k * turn), key)
         cmd = DiscreteAction.TURN_LEFT if best_k > 0 else DiscreteAction.TURN_RIGHT
         return self._unblocked(cmd, pose, float(best_k))
 
@@ -163,7 +177,9 @@ class FMMFollower:
         err = wrap_angle(math.atan2(xy[1] - pose.y, xy[0] - pose.x) - pose.yaw)
         tol = math.radians(self.cfg.turn_tolerance_deg)
         if abs(err) <= tol or math.hypot(xy[0] - pose.x, xy[1] - pose.y) < 0.05:
-            return DiscreteAction.TURN_LEFT  # at the goal and facing it: keep looking around
+            # at the goal and facing it: sway one turn either side, keeping it in view
+            self._sway = not getattr(self, "_sway", False)
+            return DiscreteAction.TURN_LEFT if self._sway else DiscreteAction.TURN_RIGHT
         return DiscreteAction.TURN_LEFT if err > 0 else DiscreteAction.TURN_RIGHT
 
     def subgoal(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap,
@@ -204,6 +220,10 @@ class SubgoalPlanner:
         self.fmm = FMMFollower(embodiment, config)
         self.subgoal_distance = subgoal_distance  # m; a few body lengths, as the cerebellum was trained
         self.last_status = "ok"
+
+    @property
+    def last_distance(self) -> float:
+        return self.fmm.last_distance
 
     @property
     def goal_radius(self) -> float:

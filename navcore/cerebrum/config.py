@@ -57,7 +57,7 @@ class RuleConfig:
     t_long: int = 3  # steps after "target absent"; ablation in docs/cerebrum.md
     t_short: int = 1  # steps after "instance mismatch"; ablation in docs/cerebrum.md
     success_distance: float = 1.0  # m; the paper's and Habitat's d
-    stop_distance: float = 0.7  # m to the node's estimated surface; margin under d for pose/depth error
+    stop_distance: float = 0.8  # m to the node's estimated surface point; 0.2 m under d for depth and merge error
     reverify_distance: float = 2.5  # m; a first verification from farther is repeated from closer
     reverify_min_area: float = 0.004  # fraction of the image; smaller boxes are repeated from closer
     reverify_attempts: int = 4  # rounds near the node without seeing it before trusting the first yes

@@ -424,12 +424,23 @@ class RuleLayer:
         return t
 
     # ------------------------------------------------------------ progress and recovery
-    def report_progress(self, step: int, pose: Pose2D, planner_status: str) -> None:
-        """Drop a target the planner cannot reach or the robot does not get closer to."""
+    def report_progress(self, step: int, pose: Pose2D, planner_status: str, path_distance: float | None = None) -> None:
+        """Drop a target the planner cannot reach or the robot does not get closer to.
+
+        Progress is measured along the planner's path when it reports one (a detour
+        around furniture is progress), else in a straight line; a path that grew
+        by more than 0.5 m (the map revealed a wall) restarts the count.
+        """
         t = self.target
         if t is None or t.source == "none" or t.spin or self.mode == "done":
             return
         d = math.hypot(t.x - pose.x, t.y - pose.y)
+        if path_distance is not None and math.isfinite(path_distance):
+            if path_distance > self._progress_best + 0.5 and math.isfinite(self._progress_best):
+                self._progress_best, self._progress_step = path_distance, step
+            d = path_distance
+        if planner_status == "at_goal":  # arrived: looking around there is not being stuck
+            self._progress_best, self._progress_step = min(d, self._progress_best), step
         if d < self._progress_best - 0.1:
             self._progress_best, self._progress_step = d, step
         self._unreachable_count = self._unreachable_count + 1 if planner_status == "unreachable" else 0

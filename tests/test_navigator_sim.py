@@ -1,0 +1,54 @@
+"""Short end-to-end episodes in the embedded simulator with the `perfect` simulated VLM."""
+
+import pytest
+
+from navcore.evaluate import EvalOptions, run_episode
+from navcore.events import EventBus
+from navcore.simrun import SimMission
+from navcore.types import Goal, GoalError
+
+sim_episodes = pytest.importorskip("navcore.sim.episodes")
+pytest.importorskip("navcore.sim.vlm")
+
+
+def _nearest(task: str, seeds: range, k: int, max_geodesic: float):
+    eps = sim_episodes.generate_episodes(task, seeds, 1, rng_seed=7)
+    eps = sorted((e for e in eps if e.geodesic_distance <= max_geodesic), key=lambda e: e.geodesic_distance)
+    assert len(eps) >= k, f"need {k} {task} episodes under {max_geodesic} m in seeds {seeds}"
+    return eps[:k]
+
+
+@pytest.mark.slow
+def test_short_objectnav_episodes_succeed_with_a_perfect_vlm():
+    for ep in _nearest("objectnav", range(200, 212), 2, 3.0):
+        row = run_episode(ep, EvalOptions(task="objectnav", vlm_preset="perfect", max_steps=150))
+        assert row["success"], row
+        assert row["collisions"] == 0 and 0 < row["spl"] <= 1
+        assert row["failure_cause"] == ""
+
+
+@pytest.mark.slow
+def test_short_image_goal_episode_succeeds_with_a_perfect_vlm():
+    ep = _nearest("iin", range(200, 212), 1, 3.0)[0]
+    row = run_episode(ep, EvalOptions(task="iin", vlm_preset="perfect", max_steps=150))
+    assert row["success"], row
+
+
+def test_free_goal_mission_reports_a_judged_result_and_publishes_a_map_first():
+    m = SimMission(Goal("category", category="chair"), scene_seed=3, vlm="sim", vlm_preset="perfect", max_steps=20, seed=2)
+    assert m.target_ids, "the house has chairs: they are the targets"
+    bus = EventBus()
+    events = []
+    bus.subscribe(lambda e, b: events.append(e))
+    result = m.run(bus)
+    types = [e.type for e in events]
+    assert types.index("map.update") < types.index("step")
+    assert types[-2] == "mission.result" and result.steps <= 20
+    assert result.geodesic_distance is not None and result.geodesic_distance > 0
+    if not result.success:
+        assert result.failure_cause  # a documented cause, never empty on failure
+
+
+def test_bad_goal_is_refused_before_the_world_is_built():
+    with pytest.raises(GoalError):
+        SimMission(Goal("text", text=""), scene_seed=1)
