@@ -12,6 +12,7 @@ from fastapi import APIRouter, FastAPI
 from fastapi.staticfiles import StaticFiles
 
 from app.api import errors, goal_images, missions, pages, stream, system
+from app.api.limits import BodyLimit
 from app.api.pages import ASSETS
 from app.settings import Settings
 from missions.runner import MissionRunner, RunnerConfig, navigator_available
@@ -75,6 +76,7 @@ def create_app(settings: Settings | None = None, announce: bool = False) -> Fast
     app.state.settings = settings
     app.state.source = effective_source(settings)
     errors.install(app)
+    app.add_middleware(BodyLimit)
     api = APIRouter(prefix="/api/v1")
     api.include_router(missions.router)
     api.include_router(stream.router)

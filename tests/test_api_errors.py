@@ -68,6 +68,20 @@ def test_other_bad_mission_fields(client):
     assert post_mission(client, {"goal": goal, "robot": "0.9x0.6", "max_steps": 3}).status_code == 202
 
 
+def test_oversized_bodies_are_refused_before_they_are_read(client):
+    huge = b'{"goal": {"kind": "text", "text": "' + b"a" * (300 * 1024) + b'"}}'
+    assert_problem(client.post("/api/v1/missions", content=huge, headers={"content-type": "application/json"}), 413,
+                   "larger than")
+
+    def chunks():
+        for _ in range(200):
+            yield b"x" * 65536  # 12.5 MB without a Content-Length
+
+    r = client.post("/api/v1/goal-images", content=chunks(), headers={"content-type": "multipart/form-data; boundary=b"})
+    assert_problem(r, 413, "larger than")
+    assert client.get("/api/v1/health").status_code == 200, "the server is still fine"
+
+
 def _png(w: int, h: int) -> bytes:
     buf = io.BytesIO()
     Image.fromarray(np.zeros((h, w, 3), np.uint8)).save(buf, format="PNG")
