@@ -78,6 +78,34 @@ function togglePlay() {
   }, 100);
 }
 
+function addToLog(ev) {
+  const li = logEntry(missionId, ev);
+  if (!li) return;
+  const log = $("log");
+  log.querySelectorAll("li.none").forEach((x) => x.remove());
+  li.tabIndex = 0;
+  li.addEventListener("click", () => goTo(ev.seq));
+  li.addEventListener("keydown", (e) => { if (e.key === "Enter") goTo(ev.seq); });
+  log.append(li);
+}
+
+// A mission still in progress: keep adding its events (the slider stays where the operator left it).
+function followLive(afterSeq) {
+  const source = new EventSource(`${API}/missions/${missionId}/events/stream?after_seq=${afterSeq}`);
+  source.onmessage = (msg) => {
+    const ev = JSON.parse(msg.data);
+    events.push(ev); addToLog(ev);
+    const slider = $("slider"), atEnd = Number(slider.value) >= Number(slider.max);
+    slider.max = ev.seq;
+    if (atEnd && !playing) goTo(ev.seq);
+  };
+  source.addEventListener("end", async () => {
+    source.close();
+    const m = await api(`/missions/${missionId}`);
+    $("r-status").replaceChildren(badge(m.status)); renderResult(m);
+  });
+}
+
 async function init() {
   const h = await initHeader("/missions");
   let m;
@@ -88,20 +116,18 @@ async function init() {
   if (m.source === "scripted") lines.push("scripted demo source (not the real navigator)");
   if (m.message) lines.push(m.message);
   if (m.status === "queued") lines.push(`waiting in the queue${m.queue_position ? " at position " + m.queue_position : ""}: nothing recorded yet`);
-  else if (["running", "paused", "canceling"].includes(m.status)) lines.push("still in progress: this page shows the events recorded when it loaded (reload for more, or follow it live on the console)");
+  else if (["running", "paused", "canceling"].includes(m.status)) lines.push("still in progress: new events are added below as they are recorded");
   $("r-info").replaceChildren(...lines.flatMap((p, i) => (i ? [el("br"), p] : [p])), el("br"),
     el("a", { href: m.links.export, text: "export as JSON Lines" }));
   if (m.goal.kind === "image" && m.goal.image_id) { $("r-goal-image").src = `${API}/goal-images/${m.goal.image_id}`; $("r-goal-image").hidden = false; }
   renderResult(m);
   await loadEvents();
   const log = $("log");
-  for (const ev of events) {
-    const li = logEntry(missionId, ev);
-    if (li) { li.tabIndex = 0; li.addEventListener("click", () => goTo(ev.seq)); li.addEventListener("keydown", (e) => { if (e.key === "Enter") goTo(ev.seq); }); log.append(li); }
-  }
-  if (!log.children.length) log.append(el("li", { text: "no decisions recorded" }));
+  for (const ev of events) addToLog(ev);
+  if (!log.children.length) log.append(el("li", { class: "none", text: "no decisions recorded yet" }));
   const slider = $("slider");
   slider.min = events.length ? events[0].seq : 0; slider.max = events.length ? events[events.length - 1].seq : 0;
+  if (!["succeeded", "failed", "canceled", "interrupted"].includes(m.status)) followLive(Number(slider.max));
   slider.addEventListener("input", () => goTo(Number(slider.value)));
   $("prev").addEventListener("click", () => goTo(Number(slider.value) - 1));
   $("next").addEventListener("click", () => goTo(Number(slider.value) + 1));
