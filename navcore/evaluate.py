@@ -167,3 +167,77 @@ def format_causes(results: Sequence[dict[str, Any]]) -> str:
         lines.append(f"| {TASK_NAMES.get(r['task'], r['task'])} | {method} | "
                      + " | ".join(str(r["failure_causes"].get(c, 0)) for c in FAILURE_CAUSES) + " |")
     return "\n".join(lines)
+
+
+def _paired(full: dict[str, Any], other: dict[str, Any]) -> tuple[list[dict], list[dict]]:
+    """The rows of both runs on the episodes they share (ablations may run fewer)."""
+    ids = {r["episode_id"] for r in other["per_episode"]}
+    a = [r for r in full["per_episode"] if r["episode_id"] in ids]
+    keep = {r["episode_id"] for r in a}
+    b = [r for r in other["per_episode"] if r["episode_id"] in keep]
+    return a, b
+
+
+def _rate(rows: list[dict], key: str) -> float:
+    return sum(float(r[key]) for r in rows) / len(rows) if rows else math.nan
+
+
+def check_targets(results: Sequence[dict[str, Any]]) -> list[str]:
+    """Issue 4's targets, each as a line with the measured figures and whether it holds."""
+    by = {(r["task"], r["ablation"]): r for r in results}
+    lines: list[str] = []
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "NOT met"
+
+    for task, abl in (("objectnav", "frontier_only"), ("iin", "single_stage"), ("textnav", "single_stage")):
+        full, other = by.get((task, "none")), by.get((task, abl))
+        if full and other:
+            a, b = _paired(full, other)
+            sa, sb = _rate(a, "success"), _rate(b, "success")
+            lines.append(f"- {TASK_NAMES[task]}: full SR {sa:.2f} vs {abl} {sb:.2f} on the same {len(a)} episodes: "
+                         f"{verdict(sa > sb)}")
+    for task in ("objectnav", "iin", "textnav"):
+        full, other = by.get((task, "none")), by.get((task, "single_stage"))
+        if full and other:
+            a, b = _paired(full, other)
+            wa = sum(r["failure_cause"] == "stopped_wrong_object" for r in a)
+            wb = sum(r["failure_cause"] == "stopped_wrong_object" for r in b)
+            lines.append(f"- {TASK_NAMES[task]}: wrong-object stops two-stage {wa} vs single-stage {wb} "
+                         f"({len(a)} episodes): {verdict(wa * 2 <= wb and wb > 0)}")
+    full, other = by.get(("objectnav", "none")), by.get(("objectnav", "no_cooldown"))
+    if full and other:
+        a, b = _paired(full, other)
+        ca, cb = _rate(a, "vlm_calls"), _rate(b, "vlm_calls")
+        sa, sb = _rate(a, "success"), _rate(b, "success")
+        lines.append(f"- ObjectNav cooldown: {cb:.1f} -> {ca:.1f} VLM calls / episode ({cb / ca:.1f}x), SR {sb:.2f} -> {sa:.2f} "
+                     f"({len(a)} episodes): {verdict(cb >= 3 * ca and sb - sa <= 0.02)}")
+    floors = {"objectnav": (0.60, 0.30), "iin": (0.40, None), "textnav": (0.40, None), "ovon": (0.40, None)}
+    for task, (sr_min, spl_min) in floors.items():
+        r = by.get((task, "none"))
+        if r:
+            ok = r["sr"] >= sr_min and (spl_min is None or r["spl"] >= spl_min)
+            need = f"SR >= {sr_min}" + (f", SPL >= {spl_min}" if spl_min else "")
+            lines.append(f"- {TASK_NAMES[task]} floor ({need}): SR {r['sr']:.2f}, SPL {r['spl']:.2f} over {r['episodes']} episodes: {verdict(ok)}")
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """``python -m navcore.evaluate RESULTS.json ...``: the combined table and the target checks."""
+    import json
+    import sys
+    from pathlib import Path
+
+    paths = list(argv if argv is not None else sys.argv[1:])
+    results = [json.loads(Path(p).read_text()) for p in paths]
+    order = {t: i for i, t in enumerate(TASK_NAMES)}
+    results.sort(key=lambda r: (order.get(r["task"], 9), r["ablation"] != "none", r["ablation"]))
+    print(format_table(results))
+    print()
+    print(format_causes(results))
+    print()
+    print("\n".join(check_targets(results)))
+
+
+if __name__ == "__main__":
+    main()
