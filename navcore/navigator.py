@@ -235,7 +235,7 @@ class Navigator:
                     control.wait_while_paused()
                     if not control.canceled:
                         self._publish(MissionStatusData(status="running", message="resumed"))
-                if control.canceled:
+                if control.canceled or control.stopped:
                     end_reason = "canceled"
                     if control.stopped:
                         self._halt()
