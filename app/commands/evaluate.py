@@ -89,6 +89,9 @@ def eval_command(
             done["ok"] += int(row["success"])
             n = progress.tasks[bar].completed + 1
             progress.update(bar, advance=1, sr=f"{done['ok'] / n:.2f}")
+            if not progress.console.is_terminal:  # a log file gets one line per episode instead of a bar
+                info(f"{n}/{len(eps)} {row['episode_id']} success={row['success']} spl={row['spl']:.2f} "
+                     f"steps={row['steps']} cause={row['failure_cause'] or '-'} {row['wall_s']:.0f}s")
 
         try:
             result = evaluate(eps, opts, workers=workers, on_done=on_done)
