@@ -61,10 +61,18 @@ def console(tmp_path_factory):
         browser.close()
 
 
+def scene_pixels(png: bytes) -> np.ndarray:
+    """The lower middle of a viser screenshot: the 3-D view only, clear of viser's control
+    panel (top right), its notices (top left) and the axes gizmo (bottom left)."""
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int16)
+    h, w = img.shape[:2]
+    return img[int(0.5 * h): int(0.95 * h), int(0.15 * w): int(0.85 * w)]
+
+
 def nonblank(png: bytes) -> tuple[int, float]:
-    """(distinct colours, pixel std) of a screenshot: a blank canvas has ~1 colour and std ~0."""
-    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
-    return len(np.unique(img.reshape(-1, 3)[::7], axis=0)), float(img.std())
+    """(distinct colours, pixel std) of the 3-D view: a blank canvas has ~1 colour and std ~0."""
+    px = scene_pixels(png)
+    return len(np.unique(px.reshape(-1, 3)[::7], axis=0)), float(px.std())
 
 
 def wait_finished(page, timeout_ms: int = 90_000) -> str:
@@ -166,15 +174,19 @@ def test_history_and_review_replay(console):
     with page.expect_response(lambda r: r.url.endswith("/replay") and r.status == 200):
         entry.click()
     assert int(page.input_value("#slider")) == seq
+    frame = page.frame_locator("#viser")
+    frame.locator("canvas").first.wait_for(timeout=30_000)
+    page.wait_for_timeout(2500)  # let WebGL draw the replayed state
+    early = page.locator("#viser").screenshot(path=str(ARTIFACTS / "review-viser-start.png"))
     # then to the end, where map, robot, trajectory and scene graph are all drawn
     last = page.locator("#log li").last
     with page.expect_response(lambda r: r.url.endswith("/replay") and r.status == 200):
         last.click()
-    frame = page.frame_locator("#viser")
-    frame.locator("canvas").first.wait_for(timeout=30_000)
-    page.wait_for_timeout(2500)  # let WebGL draw the replayed state
+    page.wait_for_timeout(2500)
     png = page.locator("#viser").screenshot(path=str(ARTIFACTS / "review-viser.png"))
     colours, std = nonblank(png)
     assert colours > 20 and std > 5, f"viser canvas looks blank: {colours} colours, std {std:.1f}"
+    changed = np.abs(scene_pixels(png) - scene_pixels(early)).max(axis=2) > 30
+    assert changed.mean() > 0.01, f"the replayed events changed only {changed.mean():.2%} of the 3-D view"
     page.screenshot(path=str(ARTIFACTS / "review.png"), full_page=True)
     assert not errors, errors
