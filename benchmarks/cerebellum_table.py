@@ -44,6 +44,7 @@ def fmt(d: dict) -> str:
     t = d["mean_time_to_goal_s"]
     return (f"| {d['robot']} | {d['planner']} | {'dynamic' if d['dynamic'] else 'static'} | {d['episodes']} | "
             f"{d['success_rate']:.2f} | {d['collision_rate']:.2f} | {d['timeout_rate']:.2f} | "
+            f"{'-' if d.get('success_rate_1m') is None else format(d['success_rate_1m'], '.2f')} | "
             f"{'-' if t is None else f'{t:.1f}'} | {d['spl']:.2f} | {d['step_latency_ms_p50']:.3f} | {d['step_latency_ms_p99']:.2f} |")
 
 
@@ -63,8 +64,8 @@ def main() -> None:
                 d = run_cell(planner, robot, mode == "dynamic", args.maps, args.episodes, args.force)
                 rows.append(fmt(d))
                 print(rows[-1], file=sys.stderr, flush=True)
-    print("| robot | planner | obstacles | episodes | success | collision | timeout | time to goal (s) | SPL | step p50 (ms) | step p99 (ms) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| robot | planner | obstacles | episodes | success | collision | timeout | within 1 m | time to goal (s) | SPL | step p50 (ms) | step p99 (ms) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(rows))
 
 

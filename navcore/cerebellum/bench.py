@@ -161,6 +161,7 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
             planners[o.env].reset()
             if k >= 0 and k not in results:
                 results[k] = {"episode": k, "success": o.success, "collision": o.collision, "timeout": o.timeout,
+                              "reached_1m": o.reached_1m,
                               "time_s": round(o.steps * DT, 2), "path_length": round(o.path_length, 3),
                               "geodesic": round(o.geodesic, 3)}
     rows = [results[k] for k in sorted(results)]
@@ -189,6 +190,8 @@ def summarise(planner: str, body: Embodiment, maps: str, dynamic: bool, rows: li
         "success_rate": round(float(np.mean([r["success"] for r in rows])), 3),
         "collision_rate": round(float(np.mean([r["collision"] for r in rows])), 3),
         "timeout_rate": round(float(np.mean([r["timeout"] for r in rows])), 3),
+        # the paper's success distance: within 1 m of the goal before any collision
+        "success_rate_1m": round(float(np.mean([r["reached_1m"] for r in rows])), 3),
         "mean_time_to_goal_s": mean([r["time_s"] for r in ok]),
         "mean_path_length": mean([r["path_length"] for r in ok]),
         "mean_geodesic": mean([r["geodesic"] for r in rows]),

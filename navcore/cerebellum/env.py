@@ -84,6 +84,7 @@ class Outcome:
     path_length: float
     geodesic: float
     body: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(7))
+    reached_1m: bool = False  # came within 1 m of the goal before any collision (the paper's success distance)
 
 
 Sampler = Callable[[int, np.random.Generator], EpisodeSpec]
@@ -106,6 +107,7 @@ class NavEnv:
         self.steps = np.zeros(e, dtype=np.int64)
         self.max_steps = np.ones(e, dtype=np.int64)
         self.travelled = np.zeros(e)
+        self.closest = np.full(e, np.inf)  # m, nearest approach to the goal so far this episode
         self.geodesic = np.zeros(e)
         self.fov = np.full(e, 2 * np.pi)
         self.lookahead = np.full(e, 2.5)
@@ -179,6 +181,7 @@ class NavEnv:
             self.goal[i] = (gx, gy)
             self.geodesic[i] = float(geo[si, sj])
             self.steps[i], self.travelled[i] = 0, 0.0
+            self.closest[i] = np.inf
             t_max = cfg.time_factor * self.geodesic[i] / spec.body[3] + cfg.time_slack
             self.max_steps[i] = min(cfg.max_steps, int(math.ceil(t_max / DT)))
             self.fov[i] = math.radians(spec.fov_deg)
@@ -297,7 +300,10 @@ class NavEnv:
         self.steps += 1
         progress = before - np.linalg.norm(w.pose[:, :2] - self.subgoal, axis=1)
         collided = w.footprint_clearance() <= 0.0
-        reached = np.linalg.norm(w.pose[:, :2] - self.goal, axis=1) < cfg.goal_tolerance
+        goal_dist = np.linalg.norm(w.pose[:, :2] - self.goal, axis=1)
+        reached = goal_dist < cfg.goal_tolerance
+        # a collision ends the episode, so "closest" only ever counts approaches made without one
+        self.closest = np.where(collided & ~reached, self.closest, np.minimum(self.closest, goal_dist))
         self._update_subgoal(envs)
         self.last_ranges = self.visible_ranges(envs)
         ang = w.beam_angles[None, :]
@@ -319,7 +325,7 @@ class NavEnv:
             sp = self.specs[i]
             outcomes.append(Outcome(int(i), sp.group, sp.stage, bool(reached[i]), bool(collided[i] and not reached[i]),
                                     bool(truncated[i]), int(self.steps[i]), float(self.travelled[i]), float(self.geodesic[i]),
-                                    w.body[i].tolist() + w.limits[i].tolist()))
+                                    w.body[i].tolist() + w.limits[i].tolist(), bool(self.closest[i] < 1.0)))
         if auto_reset and len(done):
             for i in done:
                 self._reset_one(int(i))
