@@ -66,3 +66,24 @@ def test_image_goal_from_a_picture_taken_in_the_house(sim_client):
     assert done["status"] == "succeeded", done  # the perfect simulated VLM recognises the view it was shown
     bad = c.post("/api/v1/goal-images/sample", json={"seed": 1, "category": "spaceship"})
     assert bad.status_code == 422 and "spaceship" in bad.json()["detail"]
+
+
+def test_unreachable_real_vlm_is_reported_not_fatal(make_client):
+    from conftest import free_port
+
+    # an Ollama URL where nothing listens: every call fails fast, the mission goes on on geometry
+    c = make_client(source="sim", vlm="ollama", vlm_url=f"http://127.0.0.1:{free_port()}", realtime=False, max_steps=25)
+    assert c.get("/api/v1/health").json()["vlm"] == "ollama"
+    r = c.post("/api/v1/missions", json={"goal": {"kind": "category", "category": "chair"}, "vlm_preset": "perfect"})
+    assert r.status_code == 422 and "simulated VLM only" in r.json()["detail"]
+    m = c.post("/api/v1/missions", json={"goal": {"kind": "category", "category": "chair"}, "scene": {"seed": 1}}).json()
+    done = wait_status(c, m["id"], timeout=90)
+    assert done["status"] == "failed" and done["vlm"] == "ollama"
+    calls = c.get(f"/api/v1/missions/{m['id']}/events", params={"type": "vlm.call"}).json()["items"]
+    remote = [e for e in calls if e["data"]["latency_s"] > 0]  # a category goal is parsed without the model
+    assert remote and all("cannot connect" in e["data"]["error"] for e in remote), "each failed call says why"
+    said = [e["data"]["message"] for e in c.get(f"/api/v1/missions/{m['id']}/events",
+                                                 params={"type": "mission.status"}).json()["items"]]
+    assert any("VLM" in msg for msg in said), "the operator is told the VLM is down"
+    steps = c.get(f"/api/v1/missions/{m['id']}/events", params={"type": "step"}).json()["items"]
+    assert len(steps) > 1, "the robot kept exploring without the VLM"
