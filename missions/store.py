@@ -25,7 +25,7 @@ from typing import Any
 
 from alembic import command
 from alembic.config import Config
-from sqlalchemy import create_engine, event, func, select, update
+from sqlalchemy import create_engine, event, exists, func, select, update
 from sqlalchemy.engine import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -195,11 +195,12 @@ class Store:
             stmt = stmt.where(MissionRow.created_at < q.until)
         if q.before_pk is not None:
             stmt = stmt.where(MissionRow.pk < q.before_pk)
+        if q.label:  # in SQL, so pages stay full: labels is a JSON array
+            each = func.json_each(MissionRow.labels).table_valued("value")
+            stmt = stmt.where(exists(select(1).select_from(each).where(each.c.value == q.label)))
         stmt = stmt.order_by(MissionRow.pk.desc()).limit(q.limit + 1)
         with self._session() as s:
             rows = list(s.scalars(stmt))
-        if q.label:
-            rows = [r for r in rows if q.label in (r.labels or [])]
         more = len(rows) > q.limit
         rows = rows[: q.limit]
         return [_record(r) for r in rows], (rows[-1].pk if more and rows else None)

@@ -135,3 +135,16 @@ def test_events_from_two_publishing_threads_are_committed_in_sequence_order(tmp_
     con = sqlite3.connect(tmp_path / "fsunav.db")
     commit_order = [r[0] for r in con.execute("select seq from events order by pk")]
     assert commit_order == list(range(1, 301)), "a reader polling after_seq never skips an event"
+
+
+def test_label_filter_pages_stay_full(tmp_path):
+    store = Store(tmp_path)
+    tagged = []
+    for i in range(9):
+        m = new_mission(store, labels=["night-shift"] if i % 3 == 0 else ["day"])
+        if i % 3 == 0:
+            tagged.append(m.id)
+    page, more = store.list_missions(MissionQuery(limit=2, label="night-shift"))
+    assert [m.id for m in page] == tagged[::-1][:2] and more is not None
+    rest, more = store.list_missions(MissionQuery(limit=2, label="night-shift", before_pk=more))
+    assert [m.id for m in rest] == tagged[:1] and more is None
