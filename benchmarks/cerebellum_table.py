@@ -22,7 +22,8 @@ ROBOTS = ("g1", "go2", "wheeled", "0.5x0.7", "1.2x0.8")
 
 
 def cell_path(planner: str, robot: str, dynamic: bool, maps: str) -> Path:
-    tag = maps.replace(":", "-").replace("/", "_").replace(".yaml", "")
+    kind, _, rest = maps.partition(":")
+    tag = f"rosmap-{Path(rest).stem}" if kind == "rosmap" else maps.replace(":", "-")
     return OUT / f"{planner}_{robot}_{'dynamic' if dynamic else 'static'}_{tag}.json"
 
 
