@@ -1,0 +1,44 @@
+"""`fsunav eval`: clear one-line errors for bad input, and a tiny real run."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from app.cli import cli
+
+runner = CliRunner()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--task", "walk", "--seeds", "0:1"], "unknown task"),
+    (["--task", "objectnav"], "exactly one of --episodes"),
+    (["--task", "objectnav", "--seeds", "5:2"], "bad seed range"),
+    (["--task", "objectnav", "--seeds", "0:1", "--ablation", "magic"], "unknown ablation"),
+    (["--task", "objectnav", "--seeds", "0:1", "--planner", "astar"], "unknown planner"),
+    (["--task", "objectnav", "--seeds", "0:1", "--robot", "-1x2"], "robot"),
+    (["--task", "objectnav", "--seeds", "0:1", "--vlm", "gpt"], "unknown VLM backend"),
+    (["--task", "objectnav", "--episodes", "/no/such/file.json.gz"], "no such file"),
+])
+def test_bad_arguments_give_one_line_errors(args, message):
+    res = runner.invoke(cli, ["eval", *args])
+    assert res.exit_code != 0
+    text = res.output + (res.stderr if res.stderr_bytes is not None else "")
+    assert message in text
+    assert "Traceback" not in text
+
+
+def test_a_tiny_run_writes_the_documented_json(tmp_path):
+    out = tmp_path / "r.json"
+    res = runner.invoke(cli, ["eval", "--task", "objectnav", "--seeds", "200:201", "--vlm-preset", "perfect",
+                              "--max-steps", "30", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "| ObjectNav | FSUNav cerebrum | 1 |" in res.output
+    r = json.loads(out.read_text())
+    for key in ("task", "ablation", "episodes", "sr", "spl", "vlm_calls_per_episode", "collisions_per_episode",
+                "mean_episode_seconds", "per_episode"):
+        assert key in r
+    row = r["per_episode"][0]
+    for key in ("episode_id", "success", "spl", "path_length", "geodesic_distance", "steps", "vlm_calls", "failure_cause"):
+        assert key in row
+    assert 0.0 <= r["sr"] <= 1.0 and r["episodes"] == 1
