@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from conftest import wait_for, wait_status
 
@@ -38,10 +40,14 @@ def test_real_mission_cancel_and_pause(make_client):
     wait_for(lambda: c.get(f"/api/v1/missions/{m['id']}").json()["last_seq"] > 10, 60, what="the mission to move")
     assert c.post(f"/api/v1/missions/{m['id']}/pause").json()["status"] == "paused"
     wait_for(lambda: c.get("/api/v1/robot/state").json()["pose"] is not None, 10, what="a pose")
+    time.sleep(0.5)  # a step in flight may still land
     seq = c.get(f"/api/v1/missions/{m['id']}").json()["last_seq"]
-    wait_for(lambda: c.get(f"/api/v1/missions/{m['id']}").json()["last_seq"] == seq, 5, what="the loop to hold")
+    time.sleep(1.0)
+    assert c.get(f"/api/v1/missions/{m['id']}").json()["last_seq"] == seq, "no events while paused"
     assert c.post(f"/api/v1/missions/{m['id']}/resume").json()["status"] == "running"
-    second = c.post("/api/v1/missions", json={"goal": {"kind": "text", "text": "a sofa"}, "scene": {"seed": 2}}).json()
+    # nothing like it in the house: it explores for a while, time enough to stop it
+    second = c.post("/api/v1/missions", json={"goal": {"kind": "category", "category": "spaceship"},
+                                              "scene": {"seed": 2}}).json()
     assert c.post(f"/api/v1/missions/{m['id']}/cancel").status_code == 202
     done = wait_status(c, m["id"], timeout=30)
     assert done["status"] == "canceled" and done["message"] == "canceled by the operator"
