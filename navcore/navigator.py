@@ -168,8 +168,11 @@ class Navigator:
         self.robot = robot
         self.vlm = vlm
         self.planner = planner
-        self.cfg = config or CerebrumConfig()
         self.opt = options or NavigatorOptions()
+        cfg = config or CerebrumConfig()
+        if not getattr(planner, "discrete", True):
+            cfg = continuous_config(cfg, robot.embodiment, self.opt.step_period_s)
+        self.cfg = cfg
         self.spatial: SpatialLayer | None = None
         self.rule: RuleLayer | None = None
         self._bus: EventBus | None = None
@@ -350,6 +353,27 @@ class Navigator:
             return
         ahead = self.robot.embodiment.l_front + 0.05
         self.spatial.bev.mark_obstacle(pose.x + ahead * math.cos(pose.yaw), pose.y + ahead * math.sin(pose.yaw))
+
+
+def continuous_config(cfg: CerebrumConfig, body, dt: float) -> CerebrumConfig:
+    """Step counts of the discrete protocol re-expressed for velocity control at ``dt``.
+
+    The rule layer counts steps; a discrete step moves 0.25 m or turns 30 deg, a
+    control step of a velocity planner moves v_max * dt. Counts that stand for
+    distance (cooldowns, patience, waypoint age) scale by 0.25 / (v_max * dt);
+    the initial look-around becomes a full turn at half the body's w_max.
+    """
+    from dataclasses import replace
+
+    k = max(1, round(0.25 / max(body.v_max * dt, 1e-3)))
+    spin = int(math.ceil(2 * math.pi / (0.5 * body.w_max * dt)))
+    rule = replace(cfg.rule, t_long=cfg.rule.t_long * k, t_short=cfg.rule.t_short * k,
+                   approach_stuck_steps=cfg.rule.approach_stuck_steps * k, spin_steps=spin,
+                   relations_every=cfg.rule.relations_every * k)
+    frontier = replace(cfg.frontier, recompute_every=cfg.frontier.recompute_every * k,
+                       exhausted_after=spin, unreachable_after=cfg.frontier.unreachable_after * k)
+    waypoint = replace(cfg.waypoint, max_age_steps=cfg.waypoint.max_age_steps * k)
+    return replace(cfg, rule=rule, frontier=frontier, waypoint=waypoint, publish_map_every=cfg.publish_map_every * k)
 
 
 def self_assessed(outcome: NavOutcome) -> MissionResultData:
