@@ -21,15 +21,20 @@ def train_command(
     envs: int = typer.Option(32, "--envs", help="Vectorised environments."),
     eval_every: int = typer.Option(100_000, "--eval-every", help="Env steps between held-out evaluations."),
     checkpoint_every: int = typer.Option(25_000, "--checkpoint-every", help="Env steps between checkpoints."),
+    promote_at: float = typer.Option(0.9, "--promote-at", help="Curriculum: window success rate that promotes a group."),
+    window: int = typer.Option(100, "--window", help="Curriculum: episodes per group in the promotion window."),
 ) -> None:
     """Train the PointNet + SAC planner with the size curriculum."""
-    if steps <= 0 or envs <= 0 or eval_every <= 0 or checkpoint_every <= 0:
-        fail("--steps, --envs, --eval-every and --checkpoint-every must be positive")
+    if steps <= 0 or envs <= 0 or eval_every <= 0 or checkpoint_every <= 0 or window <= 0:
+        fail("--steps, --envs, --eval-every, --checkpoint-every and --window must be positive")
+    if not 0.0 < promote_at <= 1.0:
+        fail("--promote-at must be in (0, 1]")
     if resume and not (out / "checkpoint.pt").is_file():
         fail(f"--resume: no checkpoint at {out / 'checkpoint.pt'}")
     from navcore.cerebellum.train import TrainConfig, train
 
-    cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every)
+    cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every,
+                      promote_at=promote_at, promote_window=window)
     train(cfg, out, resume=resume)
     info(f"done: {out / 'policy.npz'}, {out / 'card.json'}, {out / 'learning_curve.png'}")
 

@@ -110,6 +110,7 @@ class Curriculum:
                 "threshold": self.threshold, "window": self.window}
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore stages, history and windows; threshold and window stay this object's (they may change on resume)."""
         self.stage = list(d["stage"])
         self.history = [tuple(h) for h in d["history"]]
         self._recent = [deque(r, maxlen=self.window) for r in d["recent"]]

@@ -37,11 +37,14 @@ class TrainConfig:
     batch_size: int = 256  # SAC's standard batch
     buffer_size: int = 400_000
     learning_starts: int = 8_000  # transitions of random actions before learning
+    resume_warmup: int = 2_000  # transitions of the current policy refilling the buffer after --resume
     gamma: float = 0.99
     tau: float = 0.005  # target networks' Polyak factor (SAC paper)
     lr: float = 3e-4  # Adam, SAC paper
     target_entropy: float = -2.0  # -|A|
     dynamic_prob: float = 0.5  # share of training episodes with people crossing
+    promote_at: float = 0.9  # curriculum: success over the window that promotes a group (the paper's example)
+    promote_window: int = 100  # curriculum: episodes per group in that window
     eval_every: int = 100_000
     eval_episodes_per_group: int = 16
     eval_stage: int = len(STAGES) - 1  # evaluate on the hardest stage
@@ -276,7 +279,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(cfg.seed + 1)
     agent = SAC(cfg)
-    curriculum = Curriculum()
+    curriculum = Curriculum(threshold=cfg.promote_at, window=cfg.promote_window)
     log: dict = {"rows": [], "evals": [], "updates": []}
     step, wall0 = 0, 0.0
     ckpt = out / "checkpoint.pt"
@@ -298,7 +301,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
     t0, step0, last_log, n_upd = time.time(), step, 0.0, 0
     next_ckpt = (step // cfg.checkpoint_every + 1) * cfg.checkpoint_every
     next_eval = (step // cfg.eval_every + 1) * cfg.eval_every
-    start_learning = step + cfg.learning_starts if resume else cfg.learning_starts
+    start_learning = step + cfg.resume_warmup if resume else cfg.learning_starts
     losses: list[dict] = []
 
     def save() -> None:
