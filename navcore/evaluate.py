@@ -222,6 +222,27 @@ def check_targets(results: Sequence[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def merge_results(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Runs of the same task and ablation (e.g. on further seeds) become one, re-summarized."""
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for r in results:
+        groups.setdefault((r["task"], r["ablation"]), []).append(r)
+    out = []
+    for runs in groups.values():
+        if len(runs) == 1:
+            out.append(runs[0])
+            continue
+        seen: set[str] = set()
+        rows = []
+        for r in runs:
+            for row in r["per_episode"]:
+                if row["episode_id"] not in seen:
+                    seen.add(row["episode_id"])
+                    rows.append(row)
+        out.append(summarize(rows, EvalOptions(**runs[0]["options"])))
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """``python -m navcore.evaluate RESULTS.json ...``: the combined table and the target checks."""
     import json
@@ -229,7 +250,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     from pathlib import Path
 
     paths = list(argv if argv is not None else sys.argv[1:])
-    results = [json.loads(Path(p).read_text()) for p in paths]
+    results = merge_results([json.loads(Path(p).read_text()) for p in paths])
     order = {t: i for i, t in enumerate(TASK_NAMES)}
     results.sort(key=lambda r: (order.get(r["task"], 9), r["ablation"] != "none", r["ablation"]))
     print(format_table(results))
