@@ -79,7 +79,7 @@ def test_pause_holds_the_robot_and_resume_finishes(make_client):
     wait_for(lambda: client.get(f"/api/v1/missions/{mid}").json()["last_seq"] > 5, what="some events")
     r = client.post(f"/api/v1/missions/{mid}/pause")
     assert r.status_code == 202 and r.json()["status"] == "paused"
-    time.sleep(0.15)
+    time.sleep(0.3)  # the step in flight lands
     seq1 = client.get(f"/api/v1/missions/{mid}").json()["last_seq"]
     time.sleep(0.4)
     m = client.get(f"/api/v1/missions/{mid}").json()
