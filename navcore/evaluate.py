@@ -250,7 +250,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     from pathlib import Path
 
     paths = list(argv if argv is not None else sys.argv[1:])
-    results = merge_results([json.loads(Path(p).read_text()) for p in paths])
+    loaded = []
+    for p in paths:
+        data = json.loads(Path(p).read_text())
+        if not isinstance(data, dict) or "per_episode" not in data or "task" not in data:
+            print(f"skipping {p}: not an fsunav eval result", file=sys.stderr)
+            continue
+        loaded.append(data)
+    results = merge_results(loaded)
     order = {t: i for i, t in enumerate(TASK_NAMES)}
     results.sort(key=lambda r: (order.get(r["task"], 9), r["ablation"] != "none", r["ablation"]))
     print(format_table(results))
