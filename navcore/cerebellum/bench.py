@@ -117,12 +117,17 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
     current = [-1] * n
     people = STAGES[BENCH_STAGE].people
 
+    attempts = [0] * n
+
     def next_rng(i: int) -> np.random.Generator:
         current[i] = queue.pop(0) if queue else -1
+        attempts[i] = 0
         return np.random.default_rng([BENCH_SALT, seed, max(current[i], 0) + (episodes if current[i] < 0 else 0)])
 
     def sampler(i: int, rng: np.random.Generator) -> EpisodeSpec:
-        k = max(current[i], 0)
+        # episode k uses map k; if no start/goal pair fits this body there, the next map (deterministically)
+        k = max(current[i], 0) + attempts[i]
+        attempts[i] += 1
         return EpisodeSpec(grids[k % len(grids)], _body_array(body), BENCH_STAGE, 0, dynamic, people, 360.0, False, SUBGOAL_AHEAD)
 
     env = NavEnv(n, sampler, seed=seed, grid_shape=shape, res=grids[0].res, episode=EpisodeConfig(), noise=False)
