@@ -9,6 +9,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from missions.models import STATUSES
+from navcore.events import MissionResultData
 
 MissionStatus = Literal["queued", "running", "paused", "canceling", "succeeded", "failed", "canceled", "interrupted"]
 assert set(MissionStatus.__args__) == set(STATUSES)  # type: ignore[attr-defined]
@@ -103,18 +104,8 @@ class GoalOut(BaseModel):
     image_id: str | None = None
 
 
-class MissionResult(BaseModel):
-    success: bool
-    spl: float = 0.0
-    path_length: float = 0.0
-    geodesic_distance: float | None = None
-    distance_to_goal: float | None = None
-    collisions: int = 0
-    steps: int = 0
-    vlm_calls: int = 0
-    vlm_latency_s: float = 0.0
-    elapsed_s: float = 0.0
-    failure_cause: str = ""
+class MissionResult(MissionResultData):
+    """A mission's outcome: the navigator's ``mission.result`` payload, as the API shows it."""
 
 
 class MissionLinks(BaseModel):
