@@ -74,7 +74,14 @@ class FakeServer:
                     fake.max_in_flight = max(fake.max_in_flight, fake.in_flight)
                     step = fake.script.pop(0) if len(fake.script) > 1 else fake.script[0]
                 try:
-                    code, ctype, payload = fake.respond(step, body)
+                    try:
+                        code, ctype, payload = fake.respond(step, body)
+                    finally:
+                        # Count a request as in flight only until its answer is ready: once the
+                        # bytes go out the client may release its slot and send the next one
+                        # before this thread runs again, which would over-count.
+                        with fake._lock:
+                            fake.in_flight -= 1
                     self.send_response(code)
                     self.send_header("Content-Type", ctype)
                     self.send_header("Content-Length", str(len(payload)))
@@ -82,9 +89,6 @@ class FakeServer:
                     self.wfile.write(payload)
                 except (BrokenPipeError, ConnectionResetError):
                     pass  # the client gave up (timeout test)
-                finally:
-                    with fake._lock:
-                        fake.in_flight -= 1
 
         self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
         self.httpd.daemon_threads = True
