@@ -131,6 +131,14 @@ class _RoomFurnisher:
         y = self.y0 + inset + d / 2 if side == 2 else self.y1 - inset - d / 2
         return x, y, math.pi / 2 if side == 2 else -math.pi / 2
 
+    def _keep_if_connected(self, obj: SceneObject, box) -> bool:
+        """Keep a floor object only if the room's free floor stays connected with it."""
+        self.floor.append((obj, box))
+        if self._connected():
+            return True
+        self.floor.pop()
+        return False
+
     def _connected(self) -> bool:
         """Is the free floor (for a body of ROBOT_CLEARANCE) one piece that reaches every door?"""
         res = 0.05
@@ -201,11 +209,8 @@ class _RoomFurnisher:
             if not self._floor_free(box):
                 continue
             obj = self._make(iid, spec, x, y, 0.0, yaw, scale, color, material, size_class)
-            self.floor.append((obj, box))
-            if not self._connected():
-                self.floor.pop()
-                continue
-            return obj
+            if self._keep_if_connected(obj, box):
+                return obj
         return None
 
     def _place_seat(self, iid, spec, color, material, size_class, scale) -> SceneObject | None:
@@ -237,11 +242,8 @@ class _RoomFurnisher:
                 if not self._floor_free(box):
                     continue
             obj = self._make(iid, spec, x, y, 0.0, yaw, scale, color, material, size_class)
-            self.floor.append((obj, box))
-            if not self._connected():
-                self.floor.pop()
-                continue
-            return obj
+            if self._keep_if_connected(obj, box):
+                return obj
         return None
 
     def _place_on(self, iid, spec, color, material, size_class, scale) -> SceneObject | None:
