@@ -23,6 +23,7 @@ def train_command(
     checkpoint_every: int = typer.Option(25_000, "--checkpoint-every", help="Env steps between checkpoints."),
     promote_at: float = typer.Option(0.9, "--promote-at", help="Curriculum: window success rate that promotes a group."),
     window: int = typer.Option(100, "--window", help="Curriculum: episodes per group in the promotion window."),
+    teacher: bool = typer.Option(True, "--teacher/--no-teacher", help="Privileged geodesic teacher: Q-filtered behaviour cloning + teacher-driven envs early on."),
 ) -> None:
     """Train the PointNet + SAC planner with the size curriculum."""
     if steps <= 0 or envs <= 0 or eval_every <= 0 or checkpoint_every <= 0 or window <= 0:
@@ -34,7 +35,7 @@ def train_command(
     from navcore.cerebellum.train import TrainConfig, train
 
     cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every,
-                      promote_at=promote_at, promote_window=window)
+                      promote_at=promote_at, promote_window=window, teacher=teacher)
     train(cfg, out, resume=resume)
     info(f"done: {out / 'policy.npz'}, {out / 'card.json'}, {out / 'learning_curve.png'}")
 

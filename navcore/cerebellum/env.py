@@ -85,6 +85,7 @@ class Outcome:
     geodesic: float
     body: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(7))
     reached_1m: bool = False  # came within 1 m of the goal before any collision (the paper's success distance)
+    dynamic: bool = False  # people were crossing
 
 
 Sampler = Callable[[int, np.random.Generator], EpisodeSpec]
@@ -98,6 +99,7 @@ class NavEnv:
         self.rng = np.random.default_rng(seed)
         self.noise = noise
         self.world = BatchWorld(n_envs, grid_shape, res, max_people, scan)
+        self.geo = np.full((n_envs,) + tuple(grid_shape), np.inf, dtype=np.float32)  # m to the goal (training's teacher)
         e, p = n_envs, episode.max_path_points
         self.path = np.zeros((e, p, 2))
         self.path_n = np.ones(e, dtype=np.int64)
@@ -179,6 +181,7 @@ class NavEnv:
             self.path[i, :n], self.path[i, n:] = path, path[-1]
             self.path_n[i], self.path_idx[i] = n, 0
             self.goal[i] = (gx, gy)
+            self.geo[i] = geo
             self.geodesic[i] = float(geo[si, sj])
             self.steps[i], self.travelled[i] = 0, 0.0
             self.closest[i] = np.inf
@@ -325,7 +328,8 @@ class NavEnv:
             sp = self.specs[i]
             outcomes.append(Outcome(int(i), sp.group, sp.stage, bool(reached[i]), bool(collided[i] and not reached[i]),
                                     bool(truncated[i]), int(self.steps[i]), float(self.travelled[i]), float(self.geodesic[i]),
-                                    w.body[i].tolist() + w.limits[i].tolist(), bool(self.closest[i] < 1.0)))
+                                    w.body[i].tolist() + w.limits[i].tolist(), bool(self.closest[i] < 1.0),
+                                    bool(sp.dynamic)))
         if auto_reset and len(done):
             for i in done:
                 self._reset_one(int(i))

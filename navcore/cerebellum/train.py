@@ -45,12 +45,24 @@ class TrainConfig:
     dynamic_prob: float = 0.5  # share of training episodes with people crossing
     promote_at: float = 0.9  # curriculum: success over the window that promotes a group (the paper's example)
     promote_window: int = 100  # curriculum: episodes per group in that window
+    # Promotion counts static episodes only: people here walk into the robot, so even the privileged
+    # teacher collides in 30-50 % of the dynamic episodes of stages 1-3 and a 0.9 bar could never be met.
+    promote_on_static: bool = True
     eval_every: int = 100_000
     eval_episodes_per_group: int = 16
     eval_stage: int = len(STAGES) - 1  # evaluate on the hardest stage
     checkpoint_every: int = 25_000
     log_every_s: float = 30.0
     map_cells: int = MAP_SIZE_CELLS  # procedural maps are map_cells x map_cells at 0.05 m (smaller only for smoke runs)
+    # The privileged teacher (navcore.cerebellum.expert): its action labels every stored state; the actor
+    # gets a Q-filtered behaviour-cloning term (weight bc_weight x mean|Q| / 2.5, the TD3+BC scale), and a
+    # share of the envs is driven by the teacher. Both fade linearly to *_final by teacher_fade_steps.
+    teacher: bool = True
+    bc_weight: float = 1.0
+    bc_weight_final: float = 0.1
+    teacher_envs: float = 0.25  # share of envs the teacher drives (their episodes do not count for the curriculum)
+    teacher_envs_final: float = 0.0
+    teacher_fade_steps: int = 600_000
     net: NetConfig = field(default_factory=NetConfig)
 
 
@@ -66,15 +78,18 @@ class Replay:
         self.nd = np.zeros((size, k), np.float16)
         self.nstate = np.zeros((size, state_dim), np.float32)
         self.action = np.zeros((size, 2), np.float32)
+        self.teacher = np.zeros((size, 2), np.float32)  # the teacher's action in this state (zeros without one)
         self.reward = np.zeros(size, np.float32)
         self.done = np.zeros(size, np.float32)
 
-    def add(self, obs: dict, action: np.ndarray, reward: np.ndarray, nobs: dict, done: np.ndarray) -> None:
+    def add(self, obs: dict, action: np.ndarray, reward: np.ndarray, nobs: dict, done: np.ndarray,
+            teacher: np.ndarray | None = None) -> None:
         m = len(reward)
         idx = (self.i + np.arange(m)) % self.size
         self.phi[idx], self.d[idx], self.state[idx] = obs["phi"], obs["d"], obs["state"]
         self.nphi[idx], self.nd[idx], self.nstate[idx] = nobs["phi"], nobs["d"], nobs["state"]
         self.action[idx], self.reward[idx], self.done[idx] = action, reward, done
+        self.teacher[idx] = 0.0 if teacher is None else teacher
         self.i = (self.i + m) % self.size
         self.n = min(self.n + m, self.size)
 
@@ -82,7 +97,8 @@ class Replay:
         j = rng.integers(0, self.n, b)
         t = lambda a: torch.from_numpy(np.asarray(a[j], dtype=np.float32))  # noqa: E731
         return {"phi": t(self.phi), "d": t(self.d), "state": t(self.state), "nphi": t(self.nphi), "nd": t(self.nd),
-                "nstate": t(self.nstate), "action": t(self.action), "reward": t(self.reward), "done": t(self.done)}
+                "nstate": t(self.nstate), "action": t(self.action), "reward": t(self.reward), "done": t(self.done),
+                "teacher": t(self.teacher)}
 
 
 def _dims(state: torch.Tensor) -> torch.Tensor:
@@ -122,7 +138,7 @@ class SAC:
         q1, q2 = self.critic(feat, b["state"], b["action"])
         return nn.functional.mse_loss(q1, target) + nn.functional.mse_loss(q2, target), feat, q1
 
-    def update(self, b: dict[str, torch.Tensor]) -> dict[str, float]:
+    def update(self, b: dict[str, torch.Tensor], bc_weight: float = 0.0) -> dict[str, float]:
         cfg, alpha = self.cfg, self.log_alpha.exp().detach()
         q_loss, feat, q1 = self.critic_loss(b)
         self.q_opt.zero_grad(set_to_none=True)
@@ -134,7 +150,18 @@ class SAC:
             p.requires_grad_(False)
         a, logp = self.actor.sample(featd, b["state"])
         q1p, q2p = self.critic(featd, b["state"], a)
-        pi_loss = (alpha * logp - torch.min(q1p, q2p)).mean()
+        q_pi = torch.min(q1p, q2p)
+        pi_loss = (alpha * logp - q_pi).mean()
+        bc_share = 0.0
+        if bc_weight > 0.0:
+            # Q-filtered behaviour cloning toward the teacher (Nair et al. 2018), at TD3+BC's scale
+            with torch.no_grad():
+                qt1, qt2 = self.critic(featd, b["state"], b["teacher"])
+                keep = (torch.min(qt1, qt2) > q_pi).float()
+                scale = bc_weight * q_pi.abs().mean() / 2.5
+            mean_a = torch.tanh(self.actor(featd, b["state"])[0])
+            pi_loss = pi_loss + scale * (keep * ((mean_a - b["teacher"]) ** 2).sum(-1)).mean()
+            bc_share = float(keep.mean())
         self.pi_opt.zero_grad(set_to_none=True)
         pi_loss.backward()
         self.pi_opt.step()
@@ -151,7 +178,7 @@ class SAC:
                 for p, pt in zip(net.parameters(), targ.parameters(), strict=True):
                     pt.mul_(1 - cfg.tau).add_(p, alpha=cfg.tau)
         return {"q_loss": float(q_loss.detach()), "pi_loss": float(pi_loss.detach()), "alpha": float(alpha), "q_mean": float(q1.mean().detach()),
-                "beta": float(self.encoder.beta.detach())}
+                "beta": float(self.encoder.beta.detach()), "bc_keep": bc_share}
 
     def state_dict(self) -> dict:
         return {k: getattr(self, k).state_dict() for k in ("encoder", "actor", "critic", "encoder_t", "critic_t",
@@ -303,6 +330,15 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
     next_eval = (step // cfg.eval_every + 1) * cfg.eval_every
     start_learning = step + cfg.resume_warmup if resume else cfg.learning_starts
     losses: list[dict] = []
+    teacher = None
+    if cfg.teacher:
+        from navcore.cerebellum.expert import GeodesicExpert
+
+        teacher = GeodesicExpert()
+
+    def fade(start: float, final: float) -> float:
+        f = min(step / max(cfg.teacher_fade_steps, 1), 1.0)
+        return start + (final - start) * f
 
     def save() -> None:
         wall = wall0 + time.time() - t0
@@ -318,17 +354,27 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
             action = rng.uniform(-1, 1, (cfg.n_envs, 2)).astype(np.float32)
         else:
             action = agent.act(obs)
+        labels = teacher.act(env) if teacher is not None else None
+        n_teach = int(round(fade(cfg.teacher_envs, cfg.teacher_envs_final) * cfg.n_envs)) if teacher is not None else 0
+        if n_teach:  # the first n_teach envs follow the teacher, with a little exploration noise
+            noise = rng.normal(0.0, 0.1, (n_teach, 2)).astype(np.float32)
+            action[:n_teach] = np.clip(labels[:n_teach] + noise, -1.0, 1.0)
         nobs, reward, term, trunc, final_obs, outcomes = env.step(action)
-        replay.add(obs, action, reward, final_obs, term.astype(np.float32))
+        replay.add(obs, action, reward, final_obs, term.astype(np.float32), labels)
         obs = nobs
         step += cfg.n_envs
         for o in outcomes:
+            if o.env < n_teach:
+                continue  # the teacher's episodes say nothing about the policy
             tally.add(o)
+            if o.dynamic and cfg.promote_on_static:
+                continue
             if curriculum.record(o.group, o.stage, o.success, step) and not quiet:
                 print(f"step {step}: group {o.group} promoted to stage {curriculum.stage[o.group]}", file=sys.stderr, flush=True)
         if step >= start_learning and replay.n >= cfg.batch_size:
+            bc_w = fade(cfg.bc_weight, cfg.bc_weight_final) if teacher is not None else 0.0
             for _ in range(cfg.updates_per_step):
-                losses.append(agent.update(replay.sample(rng, cfg.batch_size)))
+                losses.append(agent.update(replay.sample(rng, cfg.batch_size), bc_w))
                 n_upd += 1
         now = time.time()
         if now - last_log >= cfg.log_every_s or step >= cfg.total_steps:
