@@ -38,6 +38,26 @@ class EvalOptions:
     robot: str = "habitat"
     max_steps: int | None = None  # None: the episode's own limit (500)
     vlm_options: dict[str, Any] = field(default_factory=dict)
+    cooldown: tuple[int, int] | None = None  # (T_long, T_short) instead of the config's; None: the defaults
+
+    def config(self):
+        """The cerebrum configuration of this run: the ablation's, with the cooldown override if any."""
+        from dataclasses import replace
+
+        from navcore.cerebrum.config import CerebrumConfig
+
+        cfg = CerebrumConfig.for_ablation(self.ablation)
+        if self.cooldown is None:
+            return cfg
+        t_long, t_short = self.cooldown
+        return replace(cfg, rule=replace(cfg.rule, t_long=int(t_long), t_short=int(t_short)))
+
+    @property
+    def label(self) -> str:
+        """What results are grouped by: the ablation, plus the cooldown when it was overridden."""
+        if self.cooldown is None:
+            return self.ablation
+        return f"{self.ablation}@cooldown={self.cooldown[0]}:{self.cooldown[1]}"
 
 
 def run_episode(episode, opts: EvalOptions) -> dict[str, Any]:
@@ -54,7 +74,7 @@ def run_episode(episode, opts: EvalOptions) -> dict[str, Any]:
         placeholder, scene=scene, robot=opts.robot, planner=opts.planner, vlm=opts.vlm, vlm_preset=opts.vlm_preset,
         max_steps=opts.max_steps or episode.max_steps, seed=_episode_seed(episode.episode_id),
         target_instance_ids=list(episode.target_instance_ids), start=episode.start_pose,
-        geodesic_distance=episode.geodesic_distance, ablation=opts.ablation,
+        geodesic_distance=episode.geodesic_distance, ablation=opts.ablation, config=opts.config(),
         publish_maps=False, publish_images=False, vlm_options=opts.vlm_options,
     )
     mission.goal = episode.goal(mission.world).validate()  # iin: rendered and registered in this world
@@ -95,6 +115,7 @@ def summarize(rows: Sequence[dict[str, Any]], opts: EvalOptions) -> dict[str, An
     return {
         "task": opts.task,
         "ablation": opts.ablation,
+        "cooldown": list(opts.cooldown) if opts.cooldown is not None else None,
         "vlm": opts.vlm,
         "vlm_preset": opts.vlm_preset,
         "planner": opts.planner,
@@ -149,7 +170,7 @@ def format_table(results: Sequence[dict[str, Any]]) -> str:
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in results:
-        method = "FSUNav cerebrum" if r["ablation"] == "none" else r["ablation"]
+        method = _method(r)
         lines.append(
             f"| {TASK_NAMES.get(r['task'], r['task'])} | {method} | {r['episodes']} | "
             f"{100 * (r['sr'] or 0):.1f} | {100 * (r['spl'] or 0):.1f} | {r['vlm_calls_per_episode']} | "
@@ -163,10 +184,16 @@ def format_causes(results: Sequence[dict[str, Any]]) -> str:
 
     lines = ["| task | method | " + " | ".join(FAILURE_CAUSES) + " |", "|---|---|" + "---:|" * len(FAILURE_CAUSES)]
     for r in results:
-        method = "FSUNav cerebrum" if r["ablation"] == "none" else r["ablation"]
+        method = _method(r)
         lines.append(f"| {TASK_NAMES.get(r['task'], r['task'])} | {method} | "
                      + " | ".join(str(r["failure_causes"].get(c, 0)) for c in FAILURE_CAUSES) + " |")
     return "\n".join(lines)
+
+
+def _method(r: dict[str, Any]) -> str:
+    name = "FSUNav cerebrum" if r["ablation"] == "none" else r["ablation"]
+    cd = r.get("cooldown")
+    return name if not cd else f"{name} (T_long={cd[0]}, T_short={cd[1]})"
 
 
 def _paired(full: dict[str, Any], other: dict[str, Any]) -> tuple[list[dict], list[dict]]:
@@ -184,7 +211,7 @@ def _rate(rows: list[dict], key: str) -> float:
 
 def check_targets(results: Sequence[dict[str, Any]]) -> list[str]:
     """Issue 4's targets, each as a line with the measured figures and whether it holds."""
-    by = {(r["task"], r["ablation"]): r for r in results}
+    by = {(r["task"], r["ablation"]): r for r in results if not r.get("cooldown")}  # the shipped defaults only
     lines: list[str] = []
 
     def verdict(ok: bool) -> str:
@@ -223,10 +250,10 @@ def check_targets(results: Sequence[dict[str, Any]]) -> list[str]:
 
 
 def merge_results(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Runs of the same task and ablation (e.g. on further seeds) become one, re-summarized."""
+    """Runs of the same task, ablation and cooldown (e.g. on further seeds) become one, re-summarized."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in results:
-        groups.setdefault((r["task"], r["ablation"]), []).append(r)
+        groups.setdefault((r["task"], r["ablation"], tuple(r.get("cooldown") or ())), []).append(r)
     out = []
     for runs in groups.values():
         if len(runs) == 1:
@@ -239,7 +266,10 @@ def merge_results(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 if row["episode_id"] not in seen:
                     seen.add(row["episode_id"])
                     rows.append(row)
-        out.append(summarize(rows, EvalOptions(**runs[0]["options"])))
+        opts = dict(runs[0]["options"])
+        if opts.get("cooldown") is not None:
+            opts["cooldown"] = tuple(opts["cooldown"])
+        out.append(summarize(rows, EvalOptions(**opts)))
     return out
 
 

@@ -19,6 +19,8 @@ runner = CliRunner()
     (["--task", "objectnav", "--seeds", "0:1", "--robot", "-1x2"], "robot"),
     (["--task", "objectnav", "--seeds", "0:1", "--vlm", "gpt"], "unknown VLM backend"),
     (["--task", "objectnav", "--episodes", "/no/such/file.json.gz"], "no such file"),
+    (["--task", "objectnav", "--seeds", "0:1", "--cooldown", "3"], "bad --cooldown"),
+    (["--task", "objectnav", "--seeds", "0:1", "--cooldown", "3:-1"], "bad --cooldown"),
 ])
 def test_bad_arguments_give_one_line_errors(args, message):
     res = runner.invoke(cli, ["eval", *args])
@@ -42,3 +44,19 @@ def test_a_tiny_run_writes_the_documented_json(tmp_path):
     for key in ("episode_id", "success", "spl", "path_length", "geodesic_distance", "steps", "vlm_calls", "failure_cause"):
         assert key in row
     assert 0.0 <= r["sr"] <= 1.0 and r["episodes"] == 1
+
+
+def test_cooldown_override_reaches_the_rule_layer_and_keeps_runs_apart():
+    from navcore.evaluate import EvalOptions, merge_results, summarize
+
+    default = EvalOptions(task="objectnav")
+    swept = EvalOptions(task="objectnav", cooldown=(5, 2))
+    assert (default.config().rule.t_long, default.config().rule.t_short) == (3, 1)
+    assert (swept.config().rule.t_long, swept.config().rule.t_short) == (5, 2)
+    # an ablation keeps its own change under the override
+    assert EvalOptions(task="objectnav", ablation="single_stage", cooldown=(5, 2)).config().rule.two_stage is False
+    assert swept.label == "none@cooldown=5:2"
+    row = {"episode_id": "e", "success": True, "spl": 1.0, "vlm_calls": 4, "collisions": 0, "wall_s": 1.0, "steps": 9,
+           "failure_cause": ""}
+    merged = merge_results([summarize([row], default), summarize([row], swept), summarize([row], swept)])
+    assert sorted((r["ablation"], tuple(r["cooldown"] or ())) for r in merged) == [("none", ()), ("none", (5, 2))]

@@ -28,6 +28,7 @@ def eval_command(
     planner: str = typer.Option("fmm", "--planner", help="fmm | drl | dwa"),
     robot: str = typer.Option("habitat", "--robot", help="habitat | go2 | g1 | wheeled | LxW"),
     max_steps: int | None = typer.Option(None, "--max-steps", help="override the episodes' step limit (500)"),
+    cooldown: str | None = typer.Option(None, "--cooldown", help="T_LONG:T_SHORT steps of the adaptive cooldown (default 3:1)"),
     workers: int = typer.Option(1, "--workers", help="processes running episodes in parallel"),
     out: Path | None = typer.Option(None, "--out", help="write the results JSON here"),
 ) -> None:
@@ -54,6 +55,15 @@ def eval_command(
         fail(str(exc))
     if vlm == "sim" and vlm_preset not in ("perfect", "default", "hard"):
         fail(f"unknown simulated VLM preset {vlm_preset!r}: use perfect, default or hard")
+    cooldown_steps = None
+    if cooldown is not None:
+        try:
+            t_long, t_short = (int(x) for x in cooldown.split(":"))
+        except ValueError:
+            fail(f"bad --cooldown {cooldown!r}: use T_LONG:T_SHORT in steps, e.g. 3:1")
+        if t_long < 0 or t_short < 0:
+            fail(f"bad --cooldown {cooldown!r}: steps must be 0 or more")
+        cooldown_steps = (t_long, t_short)
     if out is not None and out.parent and not out.parent.exists():
         fail(f"cannot write {out}: the folder {out.parent} does not exist")
 
@@ -77,13 +87,13 @@ def eval_command(
 
     vlm_options = {k: v for k, v in (("model", vlm_model), ("url", vlm_url)) if v}
     opts = EvalOptions(task=task, vlm=vlm, vlm_preset=vlm_preset, ablation=ablation, planner=planner, robot=robot,
-                       max_steps=max_steps, vlm_options=vlm_options)
+                       max_steps=max_steps, vlm_options=vlm_options, cooldown=cooldown_steps)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     done = {"ok": 0}
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("SR {task.fields[sr]}"),
                   TimeElapsedColumn(), transient=False) as progress:
-        bar = progress.add_task(f"{task} / {ablation}", total=len(eps), sr="-")
+        bar = progress.add_task(f"{task} / {opts.label}", total=len(eps), sr="-")
 
         def on_done(row: dict) -> None:
             done["ok"] += int(row["success"])
