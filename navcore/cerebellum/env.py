@@ -346,19 +346,31 @@ class NavEnv:
 
 def stage_sampler(curriculum, stages: tuple[MapSpec, ...], body_range, dynamic_prob: float = 0.5,
                   episode: EpisodeConfig = EpisodeConfig(), fixed_stage: int | None = None,
-                  map_cells: int = 256) -> Sampler:
-    """The trainer's sampler: group round-robin over envs, stage from the curriculum, a fresh map each time."""
+                  map_cells: int = 256, house_prob: float = 0.0, house_seeds=None) -> Sampler:
+    """The trainer's sampler: a random group, its stage from the curriculum, a fresh map each time.
+
+    From stage 1 on, a share ``house_prob`` of the maps are windows of the
+    simulator's generated houses (``house_seeds``, rasterised once, lazily)
+    instead of procedural ones: real room layouts, furniture and doors.
+    """
     from navcore.cerebellum.curriculum import sample_body
-    from navcore.cerebellum.maps import procedural_map
+    from navcore.cerebellum.maps import TRAIN_HOUSE_SEEDS, house_grid, house_window, procedural_map
+
+    houses: list = []
 
     def sample(i: int, rng: np.random.Generator) -> EpisodeSpec:
         group = int(rng.integers(curriculum.n_groups))
         stage = fixed_stage if fixed_stage is not None else curriculum.pick_stage(group, rng)
         body = sample_body(rng, group, body_range)
         spec = stages[stage]
-        grid = procedural_map(rng, spec, 2 * body[2], n=map_cells)
+        if stage > 0 and house_prob > 0 and rng.random() < house_prob:
+            if not houses:
+                houses.extend(house_grid(s) for s in (house_seeds or TRAIN_HOUSE_SEEDS))
+            grid = house_window(rng, houses[int(rng.integers(len(houses)))], map_cells)
+        else:
+            grid = procedural_map(rng, spec, 2 * body[2], n=map_cells)
         fov = 360.0 if rng.random() >= episode.fov_random_prob else float(rng.uniform(*episode.fov_deg))
-        direct = grid.name == "room" and rng.random() < episode.direct_prob
+        direct = grid.name == "room" and rng.random() < episode.direct_prob  # house windows always get a path
         return EpisodeSpec(grid, body, stage, group, bool(rng.random() < dynamic_prob), spec.people, fov, direct,
                            float(rng.uniform(*episode.lookahead)))
 

@@ -284,3 +284,39 @@ def load_rosmap(path: str | Path, upsample: int = 2) -> GridMap:
         raise MapError(f"{path} has no free cell")
     ox, oy = float(origin[0]) - pad * res, float(origin[1]) - pad * res
     return GridMap(np.ascontiguousarray(occ), res, (ox, oy), name=path.stem)
+
+
+# --------------------------------------------------------------------------- simulator houses
+
+TRAIN_HOUSE_SEEDS = range(5000, 5040)  # never a benchmark house (house:A:B uses small seeds) nor a cerebrum eval seed
+
+
+def house_grid(seed: int, res: float = MAP_RES) -> GridMap:
+    """The simulator's generated house ``seed`` (walls and furniture) rasterised at ``res``."""
+    from navcore.sim.generate import generate_house
+    from navcore.sim.navgrid import build_occupancy
+
+    occ = build_occupancy(generate_house(seed), res)
+    return GridMap(np.pad(occ.blocked, 4, constant_values=True), res,
+                   (occ.origin[0] - 4 * res, occ.origin[1] - 4 * res), name=f"house:{seed}")
+
+
+def house_window(rng: np.random.Generator, house: GridMap, n: int = MAP_SIZE_CELLS, min_free: float = 0.25) -> GridMap:
+    """A random n x n window of a house (walled where it leaves the house), with at least ``min_free`` floor."""
+    occ = house.occ
+    h, w = occ.shape
+    ph, pw = max(0, n - h), max(0, n - w)
+    occ = np.pad(occ, ((0, ph), (0, pw)), constant_values=True)
+    h, w = occ.shape
+    best = None
+    for _ in range(8):
+        i0, j0 = int(rng.integers(0, h - n + 1)), int(rng.integers(0, w - n + 1))
+        win = occ[i0:i0 + n, j0:j0 + n]
+        free = 1.0 - float(win.mean())
+        if best is None or free > best[0]:
+            best = (free, i0, j0)
+        if free >= min_free:
+            break
+    _, i0, j0 = best
+    origin = (house.origin[0] + j0 * house.res, house.origin[1] + i0 * house.res)
+    return GridMap(occ[i0:i0 + n, j0:j0 + n].copy(), house.res, origin, name=f"{house.name}@{i0},{j0}")

@@ -43,6 +43,7 @@ class TrainConfig:
     lr: float = 3e-4  # Adam, SAC paper
     target_entropy: float = -2.0  # -|A|
     dynamic_prob: float = 0.5  # share of training episodes with people crossing
+    house_prob: float = 0.25  # from stage 1 on, share of maps cut from the simulator's houses (TRAIN_HOUSE_SEEDS)
     promote_at: float = 0.9  # curriculum: success over the window that promotes a group (the paper's example)
     promote_window: int = 100  # curriculum: episodes per group in that window
     # Promotion counts static episodes only: people here walk into the robot, so even the privileged
@@ -320,7 +321,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
         rng.bit_generator.state = d["rng"]
         torch.set_rng_state(d["torch_rng"])
     env = NavEnv(cfg.n_envs, stage_sampler(curriculum, STAGES, BodyRange(), cfg.dynamic_prob, EpisodeConfig(),
-                                           map_cells=cfg.map_cells),
+                                           map_cells=cfg.map_cells, house_prob=cfg.house_prob),
                  seed=cfg.seed + 2 + step, grid_shape=(cfg.map_cells, cfg.map_cells))
     replay = Replay(cfg.buffer_size, N_SECTORS, STATE_DIM)
     tally = Tally(curriculum.n_groups)
