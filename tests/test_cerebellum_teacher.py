@@ -63,3 +63,19 @@ def test_bc_term_pulls_the_actor_toward_the_teacher_where_the_critic_agrees():
         after = float(((torch.tanh(agent.actor(feat, b["state"])[0]) - b["teacher"]) ** 2).sum(-1).mean())
     assert after < 0.5 * before, (before, after)
     assert 0.0 <= stats["bc_keep"] <= 1.0
+
+
+def test_house_windows_are_training_maps_from_stage_1():
+    from navcore.cerebellum.maps import MAP_SIZE_CELLS, house_grid, house_window
+
+    house = house_grid(5000)
+    win = house_window(np.random.default_rng(0), house)
+    assert win.shape == (MAP_SIZE_CELLS, MAP_SIZE_CELLS)
+    assert 0.25 <= 1.0 - win.occ.mean() < 1.0  # real floor, walls and furniture
+    cur = Curriculum()
+    cur.stage = [1, 1, 1, 1]
+    env = NavEnv(4, stage_sampler(cur, STAGES, BodyRange(), 0.0, house_prob=1.0, house_seeds=[5000, 5001]), seed=2,
+                 noise=False)
+    env.reset()
+    names = [s.grid.name for s in env.specs]
+    assert sum(n.startswith("house:") for n in names) >= 3, names  # review episodes (stage 0) stay procedural
