@@ -227,6 +227,7 @@ class Navigator:
         self.spatial, self.rule = spatial, rule
         worker = _Worker(self.vlm) if self.opt.realtime else None
         path_length, collisions, steps = 0.0, 0, 0
+        spin_dir, spin_blocked = 1.0, 0  # velocity-mode look-around: direction, blocked spins so far
         called_stop, end_reason = False, "max_steps"
         vlm_down_reported = False
         last_graph_size = (0, 0)
@@ -286,7 +287,9 @@ class Navigator:
                     break
 
                 if target.spin or target.source == "none":
-                    cmd = DiscreteAction.TURN_LEFT if getattr(self.planner, "discrete", True) else VelocityCommand(0.0, self.robot.embodiment.w_max * 0.5)
+                    # a long body turning in place can scrape a wall: a blocked spin turns the other way,
+                    # and when both ways are blocked the initial look-around ends (the planner takes over)
+                    cmd = DiscreteAction.TURN_LEFT if getattr(self.planner, "discrete", True) else VelocityCommand(0.0, self.robot.embodiment.w_max * 0.5 * spin_dir)
                     status, path_distance = "ok", None
                 else:
                     if hasattr(self.planner, "goal_radius"):
@@ -297,6 +300,12 @@ class Navigator:
                 rule.report_progress(step, obs.pose, status, path_distance)
                 self._flush(rule)
                 res = self._act(cmd)
+                if isinstance(cmd, VelocityCommand) and (target.spin or target.source == "none"):
+                    if res.collided:
+                        spin_dir, spin_blocked = -spin_dir, spin_blocked + 1
+                    if spin_blocked >= 2:
+                        rule.end_initial_spin(step, "turning in place is blocked both ways")
+                        spin_blocked = 0
                 if res.collided:
                     collisions += 1
                     self._bump(obs.pose, cmd)
@@ -351,6 +360,8 @@ class Navigator:
             return
         if isinstance(cmd, DiscreteAction) and cmd is not DiscreteAction.MOVE_FORWARD:
             return
+        if isinstance(cmd, VelocityCommand) and cmd.v <= 0.0:
+            return  # a turn in place scraped: nothing new lies ahead
         ahead = self.robot.embodiment.l_front + 0.05
         self.spatial.bev.mark_obstacle(pose.x + ahead * math.cos(pose.yaw), pose.y + ahead * math.sin(pose.yaw))
 

@@ -136,3 +136,37 @@ def test_unknown_planner_is_a_clear_error():
 
     with pytest.raises(PlannerError, match="unknown planner"):
         make_planner("astar", PRESETS["habitat"])
+
+
+def test_velocity_mode_look_around_gives_way_when_turning_in_place_is_blocked():
+    from navcore.types import ActResult, VelocityCommand
+
+    class WedgedRobot(BoxRobot):
+        """Turning in place always scrapes; driving works."""
+
+        def act(self, command):
+            if isinstance(command, VelocityCommand) and not command.stop and command.v == 0.0 and command.w != 0.0:
+                self.turns.append(command.w)
+                return ActResult(collided=True, moved=0.0)
+            return super().act(command)
+
+    class RecordingPlanner:
+        discrete = False
+        last_status = "ok"
+
+        def __init__(self):
+            self.calls = 0
+
+        def plan(self, observation, target_xy, bev_map):
+            self.calls += 1
+            return VelocityCommand(0.0, 0.0)
+
+    world = room_world(6.0, [Box(4.5, 4.5, 5.0, 5.0, 0.6, CHAIR, "chair", (200, 0, 0))])
+    robot = WedgedRobot(world, Pose2D(1.0, 1.0, 0.0))
+    robot.turns = []
+    planner = RecordingPlanner()
+    nav = Navigator(robot, BoxVLM(robot, {CHAIR: "chair"}, {CHAIR}), planner, CerebrumConfig(),
+                    NavigatorOptions(max_steps=30))
+    nav.run(Goal("category", category="chair"), EventBus())
+    assert robot.turns[:2] == [robot.embodiment.w_max * 0.5, -robot.embodiment.w_max * 0.5]  # the other way first
+    assert planner.calls > 0  # the look-around ended and the planner took over

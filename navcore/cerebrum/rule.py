@@ -38,6 +38,7 @@ from navcore.events import (
     DetectionItem,
     DetectionsData,
     MissionStatusData,
+    TargetData,
     VerificationData,
     VLMCallData,
     WaypointData,
@@ -94,6 +95,7 @@ class RuleLayer(TargetSelection):
         self.mode: Mode = "explore"
         self.end_reason = ""
         self.cooldown_until = 0
+        self._spin_ended = False
         self.committed: SemanticNode | None = None
         self.records: dict[str, NodeRecord] = {}
         self.waypoint: Waypoint | None = None
@@ -113,7 +115,14 @@ class RuleLayer(TargetSelection):
 
     # ------------------------------------------------------------ rounds
     def spinning(self, step: int) -> bool:
-        return self.rc.initial_spin and step < self.rc.spin_steps and self.mode == "explore"
+        return (self.rc.initial_spin and step < self.rc.spin_steps and self.mode == "explore"
+                and not self._spin_ended)
+
+    def end_initial_spin(self, step: int, reason: str) -> None:
+        """Stop the look-around early (e.g. the body cannot turn in place here)."""
+        if self.spinning(step):
+            self._spin_ended = True
+            self._emit(TargetData(source="none", reason=f"look-around ended: {reason}"))
 
     def wants_round(self, step: int) -> bool:
         if self.mode == "done" or step < self.cooldown_until:
