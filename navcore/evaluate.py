@@ -237,7 +237,7 @@ def check_targets(results: Sequence[dict[str, Any]]) -> list[str]:
         a, b = _paired(full, other)
         ca, cb = _rate(a, "vlm_calls"), _rate(b, "vlm_calls")
         sa, sb = _rate(a, "success"), _rate(b, "success")
-        lines.append(f"- ObjectNav cooldown: {cb:.1f} -> {ca:.1f} VLM calls / episode ({cb / ca:.1f}x), SR {sb:.2f} -> {sa:.2f} "
+        lines.append(f"- ObjectNav cooldown: {cb:.1f} -> {ca:.1f} VLM calls / episode ({cb / ca:.2f}x), SR {sb:.2f} -> {sa:.2f} "
                      f"({len(a)} episodes): {verdict(cb >= 3 * ca and sb - sa <= 0.02)}")
     floors = {"objectnav": (0.60, 0.30), "iin": (0.40, None), "textnav": (0.40, None), "ovon": (0.40, None)}
     for task, (sr_min, spl_min) in floors.items():
