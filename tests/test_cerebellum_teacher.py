@@ -1,6 +1,7 @@
 """The privileged training teacher drives bodies to their goals, and its labels shape the actor."""
 
 import numpy as np
+import pytest
 import torch
 
 from navcore.cerebellum.curriculum import STAGES, BodyRange, Curriculum
@@ -37,9 +38,10 @@ def test_teacher_actions_are_normalised_and_stop_parking():
     assert not np.any((a[:, 0] == -1.0) & (a[:, 1] == 0.0))
 
 
-def test_bc_term_pulls_the_actor_toward_the_teacher_where_the_critic_agrees():
+@pytest.mark.parametrize("qfilter", [False, True])
+def test_bc_term_pulls_the_actor_toward_the_teacher(qfilter):
     torch.manual_seed(0)
-    cfg = TrainConfig(batch_size=64)
+    cfg = TrainConfig(batch_size=64, bc_qfilter=qfilter)
     agent = SAC(cfg)
     rng = np.random.default_rng(0)
     replay = Replay(256, N_SECTORS, STATE_DIM)
@@ -47,7 +49,7 @@ def test_bc_term_pulls_the_actor_toward_the_teacher_where_the_critic_agrees():
            "d": rng.uniform(0.5, 5, (256, N_SECTORS)).astype(np.float32),
            "state": rng.uniform(0, 1, (256, STATE_DIM)).astype(np.float32)}
     teacher = np.tile(np.array([[0.8, -0.5]], np.float32), (256, 1))
-    # reward the teacher's action so the critic learns to prefer it (the Q-filter then keeps the BC term)
+    # reward the teacher's action so the critic learns to prefer it (a Q-filter then keeps the BC term)
     actions = rng.uniform(-1, 1, (256, 2)).astype(np.float32)
     actions[::2] = teacher[::2]
     reward = -np.linalg.norm(actions - teacher, axis=1).astype(np.float32)

@@ -60,9 +60,10 @@ class TrainConfig:
     # share of the envs is driven by the teacher. Both fade linearly to *_final by teacher_fade_steps.
     teacher: bool = True
     bc_weight: float = 1.0
-    bc_weight_final: float = 0.1
+    bc_weight_final: float = 0.5
+    bc_qfilter: bool = False  # keep the BC term only where Q(teacher) > Q(actor); off: the critic over-rated the actor
     teacher_envs: float = 0.25  # share of envs the teacher drives (their episodes do not count for the curriculum)
-    teacher_envs_final: float = 0.0
+    teacher_envs_final: float = 0.1
     teacher_fade_steps: int = 600_000
     net: NetConfig = field(default_factory=NetConfig)
 
@@ -157,8 +158,11 @@ class SAC:
         if bc_weight > 0.0:
             # Q-filtered behaviour cloning toward the teacher (Nair et al. 2018), at TD3+BC's scale
             with torch.no_grad():
-                qt1, qt2 = self.critic(featd, b["state"], b["teacher"])
-                keep = (torch.min(qt1, qt2) > q_pi).float()
+                if cfg.bc_qfilter:
+                    qt1, qt2 = self.critic(featd, b["state"], b["teacher"])
+                    keep = (torch.min(qt1, qt2) > q_pi).float()
+                else:
+                    keep = torch.ones_like(q_pi)
                 scale = bc_weight * q_pi.abs().mean() / 2.5
             mean_a = torch.tanh(self.actor(featd, b["state"])[0])
             pi_loss = pi_loss + scale * (keep * ((mean_a - b["teacher"]) ** 2).sum(-1)).mean()
