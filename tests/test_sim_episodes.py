@@ -206,3 +206,14 @@ def test_bad_episode_files_name_the_file_and_problem(tmp_path):
         load_episodes(q)
     with pytest.raises(EpisodeError, match="unknown task"):
         generate_episodes("pointnav", range(1), 1)
+
+
+def test_iin_goal_images_are_pictures_of_their_target(episodes):
+    """The target is not only visible: it covers more of the picture's centre than any neighbour."""
+    from navcore.sim.vlm_perception import dominant_id
+
+    for e in episodes["iin"]:
+        world = World(e.scene(), PRESETS["habitat"], e.start_pose)
+        goal = e.goal(world)
+        truth = world.truth.lookup(goal.image)
+        assert dominant_id(truth.instance_ids) == e.target_instance_ids[0], e.episode_id

@@ -23,6 +23,7 @@ from navcore.sim.catalog import CATALOG, OBJECTNAV_CATEGORIES, category_label
 from navcore.sim.generate import generate_house
 from navcore.sim.navgrid import NavGrid
 from navcore.sim.scene import Scene, SceneObject
+from navcore.sim.vlm_perception import dominant_id
 from navcore.sim.world import World, scene_cache
 from navcore.types import CameraIntrinsics, CameraSpec, Goal, Pose2D
 
@@ -199,7 +200,8 @@ def _sample_start(rng: np.random.Generator, world: World, dist_field: np.ndarray
 
 
 def _goal_image_pose(rng: np.random.Generator, world: World, target: SceneObject) -> tuple[float, float, float] | None:
-    """A navigable pose 1-2.2 m from the target, facing it, from which it fills >= 3 % of a small render."""
+    """A navigable pose 1-2.2 m from the target, facing it, from which it fills >= 3 % of a small render
+    and covers more of the render's centre than anything else."""
     small = CameraSpec(CameraIntrinsics.from_hfov(160, 120, 79.0), height=goal_camera().height)
     cands = view_points(world.nav, target, radius=GOAL_IMAGE_DISTANCE[1], spacing=0.2)
     tx, ty = target.position[0], target.position[1]
@@ -211,8 +213,14 @@ def _goal_image_pose(rng: np.random.Generator, world: World, target: SceneObject
         x, y = cands[int(k)]
         yaw = math.atan2(ty - y, tx - x) + float(rng.uniform(-0.12, 0.12))
         res = world.renderer.render(Pose2D(x, y, yaw), small)
-        if (res.instance_ids == target.instance_id).mean() >= GOAL_IMAGE_MIN_FRACTION:
-            return (round(x, 3), round(y, 3), round(yaw, 4))
+        # the target must fill enough of the picture *and* be what the picture is of: a larger
+        # neighbour dominating the centre would make the goal that neighbour
+        if (res.instance_ids == target.instance_id).mean() < GOAL_IMAGE_MIN_FRACTION:
+            continue
+        pose = (round(x, 3), round(y, 3), round(yaw, 4))
+        full = world.renderer.render(Pose2D(*pose), goal_camera())  # the picture itself decides
+        if dominant_id(full.instance_ids) == target.instance_id:
+            return pose
     return None
 
 

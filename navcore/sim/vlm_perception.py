@@ -153,7 +153,12 @@ def visible_fraction(vis: VisibleObject, obj: SceneObject, ft: FrameTruth) -> fl
 def dominant_instance(ft: FrameTruth, box: tuple[float, float, float, float] | None = None,
                       central: float = 0.6) -> int | None:
     """The instance covering most of the central part of a box (default: the whole image)."""
-    ids = ft.instance_ids
+    return dominant_id(ft.instance_ids, box, central)
+
+
+def dominant_id(ids: np.ndarray, box: tuple[float, float, float, float] | None = None,
+                central: float = 0.6) -> int | None:
+    """:func:`dominant_instance` on a bare instance-id image."""
     h, w = ids.shape
     x1, y1, x2, y2 = box if box is not None else (0.0, 0.0, float(w), float(h))
     cx, cy, hw, hh = (x1 + x2) / 2, (y1 + y2) / 2, (x2 - x1) * central / 2, (y2 - y1) * central / 2
