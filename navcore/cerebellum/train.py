@@ -65,6 +65,7 @@ class TrainConfig:
     teacher_envs: float = 0.25  # share of envs the teacher drives (their episodes do not count for the curriculum)
     teacher_envs_final: float = 0.1
     teacher_fade_steps: int = 600_000
+    teacher_safety: float = 0.04  # m, the teacher's minimum footprint clearance (ExpertConfig.safety)
     net: NetConfig = field(default_factory=NetConfig)
 
 
@@ -337,9 +338,9 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
     losses: list[dict] = []
     teacher = None
     if cfg.teacher:
-        from navcore.cerebellum.expert import GeodesicExpert
+        from navcore.cerebellum.expert import ExpertConfig, GeodesicExpert
 
-        teacher = GeodesicExpert()
+        teacher = GeodesicExpert(ExpertConfig(safety=cfg.teacher_safety))
 
     def fade(start: float, final: float) -> float:
         f = min(step / max(cfg.teacher_fade_steps, 1), 1.0)
