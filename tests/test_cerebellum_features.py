@@ -106,3 +106,6 @@ def test_action_scaling_into_body_limits():
     np.testing.assert_allclose(action_to_velocity(np.array([1.0, 1.0]), lim), [0.8, 1.5])
     np.testing.assert_allclose(action_to_velocity(np.array([0.0, 0.0]), lim), [0.4, 0.0])
     np.testing.assert_allclose(action_to_velocity(np.array([7.0, -9.0]), lim), [0.8, -1.5])  # clipped
+    # a squashed output close to -1 is a stop, not a creep into the obstacle ahead
+    np.testing.assert_allclose(action_to_velocity(np.array([-0.92, 0.0]), lim), [0.0, 0.0])
+    assert action_to_velocity(np.array([-0.85, 0.0]), lim)[0] > 0.0

@@ -35,6 +35,7 @@ class ExpertConfig:
     safety: float = 0.04  # m, minimum admissible footprint clearance along the rollout
     clearance_cap: float = 0.3  # m; more clearance earns nothing
     w_clearance: float = 0.6  # m of geodesic progress traded per m of clearance
+    speed_margin: float = 0.0  # m of extra clearance at full speed (scaled by the rollout's v / v_max)
     people_margin: float = 0.1  # m kept from people on top of ``safety``
     perimeter_points: int = 24  # footprint samples (plus the drive centre)
 
@@ -108,7 +109,8 @@ class GeodesicExpert:
         geo = sample_edt(env.geo, w.origin, w.res, ex, ey)  # the geodesic field, looked up like a distance field
         geo = np.where(np.isfinite(geo) & (geo >= 0), geo, 1e3)
         score = -geo + cfg.w_clearance * np.minimum(clear, cfg.clearance_cap)
-        ok = clear > cfg.safety
+        # faster rollouts must keep more room: a learner copying the teacher brakes a little late
+        ok = clear > cfg.safety + cfg.speed_margin * self.grid[None, :, 0]
         parked = (self.grid[:, 0] == 0.0) & (self.grid[:, 1] == 0.0)
         moving_ok = (ok & ~parked[None]).any(axis=1)
         ok = np.where(moving_ok[:, None], ok & ~parked[None], ok)

@@ -27,6 +27,7 @@ BETA_MAX = 0.15  # m; beta is a small learned offset, not a second body size
 DENOM_MIN = 0.05  # m; caps 1 / (d - beta) at 20 for points touching or inside the body
 GOAL_RANGE = 8.0  # m; goal distances beyond this look the same (sub-goals are a few metres ahead)
 NO_POINT_RANGE = 8.0  # m; an empty scan is encoded as one point this far behind the robot
+STOP_BAND = 0.05  # share of the speed range below which a commanded speed means "stop"
 POINT_DIM = 6
 STATE_DIM = 12
 
@@ -133,11 +134,14 @@ def state_vector(goal_xy: np.ndarray, vel: np.ndarray, limits: np.ndarray, dims:
 def action_to_velocity(action: np.ndarray, limits: np.ndarray, v_min: float = 0.0) -> np.ndarray:
     """Normalised actions in [-1, 1]^2 -> desired (v, w) inside this body's speed limits.
 
-    a_v = -1 is ``v_min`` (0: the planners drive forward), +1 is ``v_max``;
+    a_v = -1 is ``v_min`` (0: the planners drive forward), +1 is ``v_max``, and
+    anything under ``STOP_BAND`` of the range is ``v_min`` exactly;
     a_w scales ``w_max`` symmetrically. Acceleration limits are applied
     afterwards, from the current velocity (``world.accel_limited``).
     """
     a = np.clip(action, -1.0, 1.0)
-    v = v_min + (a[..., 0] + 1.0) * 0.5 * (limits[..., 0] - v_min)
+    frac = (a[..., 0] + 1.0) * 0.5
+    frac = np.where(frac < STOP_BAND, 0.0, frac)  # a tanh output never reaches -1: without this it can never stop
+    v = v_min + frac * (limits[..., 0] - v_min)
     w = a[..., 1] * limits[..., 1]
     return np.stack([v, w], axis=-1)

@@ -66,6 +66,7 @@ class TrainConfig:
     teacher_envs_final: float = 0.1
     teacher_fade_steps: int = 600_000
     teacher_safety: float = 0.04  # m, the teacher's minimum footprint clearance (ExpertConfig.safety)
+    teacher_speed_margin: float = 0.0  # m of extra teacher clearance at full speed (ExpertConfig.speed_margin)
     net: NetConfig = field(default_factory=NetConfig)
 
 
@@ -340,7 +341,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
     if cfg.teacher:
         from navcore.cerebellum.expert import ExpertConfig, GeodesicExpert
 
-        teacher = GeodesicExpert(ExpertConfig(safety=cfg.teacher_safety))
+        teacher = GeodesicExpert(ExpertConfig(safety=cfg.teacher_safety, speed_margin=cfg.teacher_speed_margin))
 
     def fade(start: float, final: float) -> float:
         f = min(step / max(cfg.teacher_fade_steps, 1), 1.0)
