@@ -121,6 +121,13 @@ class SimMission:
             x, y = probe.sample_navigable(rng)
             start = Pose2D(x, y, float(rng.uniform(-math.pi, math.pi)))
         self.world = World(self.scene, self.body, start, seed=seed)
+        self.start_moved_m = 0.0
+        if self.world.collides(start):
+            # episodes are made for the habitat body: a longer or wider one may not fit at the start
+            free = clear_start(self.world, start)
+            if free is not None:
+                self.start_moved_m = math.hypot(free.x - start.x, free.y - start.y)
+                self.world = World(self.scene, self.body, free, seed=seed)
         self.robot = SimRobot(self.world)
         self.max_steps = max_steps
         self.config = config or CerebrumConfig.for_ablation(ablation)
@@ -221,3 +228,18 @@ class SimMission:
         outcome, result = nav.run(self.goal, bus, control, judge=self.judge, profile=profile)
         self.outcome = outcome
         return result
+
+
+def clear_start(world, start: Pose2D, max_shift: float = 0.6, step: float = 0.05) -> Pose2D | None:
+    """The collision-free pose nearest to ``start`` (positions within ``max_shift`` m, any heading,
+    the start's own heading tried first); None if there is none."""
+    yaws = [start.yaw + k * math.pi / 12 * sgn for k in range(13) for sgn in ((1,) if k in (0, 12) else (1, -1))]
+    n = int(round(max_shift / step))
+    offsets = sorted(((i * step, j * step) for i in range(-n, n + 1) for j in range(-n, n + 1)
+                      if math.hypot(i, j) * step <= max_shift), key=lambda o: math.hypot(*o))
+    for dx, dy in offsets:
+        for yaw in yaws:
+            p = Pose2D(start.x + dx, start.y + dy, yaw)
+            if not world.collides(p):
+                return p
+    return None

@@ -62,8 +62,8 @@ def test_real_mission_cancel_and_pause(make_client):
 
 def test_image_goal_from_a_picture_taken_in_the_house(sim_client):
     c = sim_client
-    # pick 2 in house 1 is a bookshelf with a same-category distractor in the house
-    shot = c.post("/api/v1/goal-images/sample", json={"seed": 1, "pick": 2})
+    # pick 5 in house 1 is a bookshelf with a same-category distractor in the house, 31 steps away
+    shot = c.post("/api/v1/goal-images/sample", json={"seed": 1, "pick": 5})
     assert shot.status_code == 201
     img = shot.json()
     assert img["scene_seed"] == 1 and img["category"] and (img["width"], img["height"]) == (640, 480)

@@ -52,3 +52,16 @@ def test_free_goal_mission_reports_a_judged_result_and_publishes_a_map_first():
 def test_bad_goal_is_refused_before_the_world_is_built():
     with pytest.raises(GoalError):
         SimMission(Goal("text", text=""), scene_seed=1)
+
+
+def test_a_body_that_does_not_fit_the_episode_start_is_moved_to_the_nearest_free_pose():
+    from navcore.sim.episodes import generate_episodes
+    from navcore.simrun import SimMission, clear_start
+    from navcore.types import Goal
+
+    ep = generate_episodes("objectnav", range(1001, 1002), 1)[0]  # made for the habitat body
+    m = SimMission(Goal("category", category=ep.object_category), scene=ep.scene(), robot="1.2x0.8",
+                   start=ep.start_pose, max_steps=1, publish_maps=False, publish_images=False)
+    assert not m.world.collides(m.world.pose)
+    assert 0.0 < m.start_moved_m <= 0.6  # it did not fit where the habitat body starts
+    assert clear_start(m.world, m.world.pose) == m.world.pose  # a free pose is its own nearest free pose
