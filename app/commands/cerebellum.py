@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import typer
@@ -23,19 +24,30 @@ def train_command(
     checkpoint_every: int = typer.Option(25_000, "--checkpoint-every", help="Env steps between checkpoints."),
     promote_at: float = typer.Option(0.9, "--promote-at", help="Curriculum: window success rate that promotes a group."),
     window: int = typer.Option(100, "--window", help="Curriculum: episodes per group in the promotion window."),
-    teacher: bool = typer.Option(True, "--teacher/--no-teacher", help="Privileged geodesic teacher: Q-filtered behaviour cloning + teacher-driven envs early on."),
+    teacher: bool = typer.Option(True, "--teacher/--no-teacher", help="Privileged geodesic teacher: behaviour cloning + teacher-driven envs."),
+    bc_weight: float | None = typer.Option(None, "--bc-weight", help="Behaviour-cloning weight, held constant (default: 1.0 fading to 0.5)."),
+    teacher_envs: float | None = typer.Option(None, "--teacher-envs", help="Share of envs the teacher drives, held constant (default: 0.25 fading to 0.1)."),
+    teacher_speed_margin: float = typer.Option(0.0, "--teacher-speed-margin", help="Extra teacher clearance at full speed (m)."),
 ) -> None:
     """Train the PointNet + SAC planner with the size curriculum."""
     if steps <= 0 or envs <= 0 or eval_every <= 0 or checkpoint_every <= 0 or window <= 0:
         fail("--steps, --envs, --eval-every, --checkpoint-every and --window must be positive")
     if not 0.0 < promote_at <= 1.0:
         fail("--promote-at must be in (0, 1]")
+    if (bc_weight is not None and bc_weight < 0) or (teacher_envs is not None and not 0.0 <= teacher_envs <= 1.0) \
+            or teacher_speed_margin < 0:
+        fail("--bc-weight and --teacher-speed-margin must be >= 0, --teacher-envs in [0, 1]")
     if resume and not (out / "checkpoint.pt").is_file():
         fail(f"--resume: no checkpoint at {out / 'checkpoint.pt'}")
     from navcore.cerebellum.train import TrainConfig, train
 
     cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every,
-                      promote_at=promote_at, promote_window=window, teacher=teacher)
+                      promote_at=promote_at, promote_window=window, teacher=teacher,
+                      teacher_speed_margin=teacher_speed_margin)
+    if bc_weight is not None:
+        cfg = replace(cfg, bc_weight=bc_weight, bc_weight_final=bc_weight)
+    if teacher_envs is not None:
+        cfg = replace(cfg, teacher_envs=teacher_envs, teacher_envs_final=teacher_envs)
     train(cfg, out, resume=resume)
     info(f"done: {out / 'policy.npz'}, {out / 'card.json'}, {out / 'learning_curve.png'}")
 
