@@ -95,6 +95,7 @@ def run_episode(episode, opts: EvalOptions) -> dict[str, Any]:
         "vlm_latency_s": round(result.vlm_latency_s, 3),
         "failure_cause": result.failure_cause,
         "end_reason": out.end_reason,
+        "start_moved_m": round(mission.start_moved_m, 3),  # > 0: this body did not fit at the episode's start
         "wall_s": round(time.perf_counter() - t0, 2),
     }
 

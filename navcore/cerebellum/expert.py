@@ -8,12 +8,13 @@ rejects rollouts whose footprint comes within ``safety`` of a wall or of a
 person (people predicted walking on at their speed), and picks the one that ends
 geodesically closest to the goal, with a small bonus for clearance.
 
-Its actions label every state in the replay buffer; the actor gets a
-behaviour-cloning term on them, kept only where the critic rates the
-teacher's action above the actor's own (the Q-filter of Nair et al. 2018,
-"Overcoming Exploration in Reinforcement Learning with Demonstrations").
-That gets SAC past the "stand still near obstacles" optimum early; the
-critic then takes over, so the policy is not capped at the teacher.
+Its actions label every state in the replay buffer and the actor gets a
+behaviour-cloning term toward them (``TrainConfig.bc_weight``; optionally
+only where the critic rates the teacher's action above the actor's own, the
+Q-filter of Nair et al. 2018, "Overcoming Exploration in Reinforcement
+Learning with Demonstrations"). That gets SAC past the "stand still near
+obstacles" optimum; the critic's term stays in the actor's loss, so the
+policy is not bound to copy the teacher.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navcore.cerebellum.world import DT, accel_limited, point_rect_distance, sample_edt
+from navcore.cerebellum.world import DT, accel_limited, footprint_samples, point_rect_distance, sample_edt
 
 
 @dataclass(frozen=True)
@@ -51,21 +52,8 @@ class GeodesicExpert:
         self.n_steps = int(np.ceil(cfg.horizon_max / cfg.sim_dt))
         self._perim = np.linspace(0.0, 1.0, cfg.perimeter_points, endpoint=False)
 
-    def _footprint(self, body: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Body-frame samples (E, K) on each rectangle's perimeter plus its drive centre."""
-        lf, lr, wh = (body[:, k][:, None] for k in range(3))
-        length, width = lf + lr, 2 * wh
-        s = self._perim[None, :] * 2 * (length + width)
-        bx = np.where(s < width, lf, np.where(s < width + length, lf - (s - width),
-                                              np.where(s < 2 * width + length, -lr, -lr + (s - 2 * width - length))))
-        by = np.where(s < width, -wh + s, np.where(s < width + length, wh,
-                                                   np.where(s < 2 * width + length, wh - (s - width - length), -wh)))
-        z = np.zeros_like(lf)
-        return np.concatenate([bx, z], 1), np.concatenate([by, z], 1)
-
     def act(self, env) -> np.ndarray:
         cfg, w = self.cfg, env.world
-        e = w.n
         lim = w.limits  # (E, 4)
         targets = np.stack([self.grid[None, :, 0] * lim[:, :1], self.grid[None, :, 1] * lim[:, 1:2]], -1)  # (E, S, 2)
         vel = np.broadcast_to(w.vel[:, None, :], targets.shape)
@@ -83,7 +71,7 @@ class GeodesicExpert:
         mask = (np.arange(1, self.n_steps + 1)[None, None] * cfg.sim_dt) <= horizon[..., None] + 1e-9
 
         # footprint clearance to the map at every rollout pose
-        bx, by = self._footprint(w.body)  # (E, K)
+        bx, by = footprint_samples(w.body, self._perim)  # (E, K + 1)
         c, s = np.cos(th_end)[..., None], np.sin(th_end)[..., None]
         wx = x[..., None] + c * bx[:, None, None, :] - s * by[:, None, None, :]
         wy = y[..., None] + s * bx[:, None, None, :] + c * by[:, None, None, :]

@@ -33,6 +33,20 @@ def point_rect_distance(px: np.ndarray, py: np.ndarray, lf: np.ndarray, lr: np.n
     return np.where((dx > 0) | (dy > 0), outside, -inside)
 
 
+def footprint_samples(body: np.ndarray, fractions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Body-frame points (E, K + 1) on each rectangle's perimeter at ``fractions`` (0..1) of its
+    length, walked front, left, rear, right, plus the drive centre. ``body`` is (E, 3): l_front, l_rear, w/2."""
+    lf, lr, wh = (body[:, k][:, None] for k in range(3))
+    length, width = lf + lr, 2 * wh
+    s = fractions[None, :] * 2 * (length + width)
+    bx = np.where(s < width, lf, np.where(s < width + length, lf - (s - width),
+                                          np.where(s < 2 * width + length, -lr, -lr + (s - 2 * width - length))))
+    by = np.where(s < width, -wh + s, np.where(s < width + length, wh,
+                                               np.where(s < 2 * width + length, wh - (s - width - length), -wh)))
+    z = np.zeros_like(lf)
+    return np.concatenate([bx, z], axis=1), np.concatenate([by, z], axis=1)
+
+
 def sample_edt(edt: np.ndarray, origin: np.ndarray, res: float, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Nearest-cell lookup of per-env distance fields. edt (E, H, W); x, y (E, ...). Outside the grid = -1."""
     e, h, w = edt.shape
@@ -132,14 +146,7 @@ class BatchWorld:
         envs = np.arange(self.n) if envs is None else envs
         pose = self.pose[envs] if pose is None else pose
         lf, lr, wh = (self.body[envs, k][:, None] for k in range(3))
-        length, width = lf + lr, 2 * wh
-        per = 2 * (length + width)
-        s = self._PERIM[None, :] * per
-        # walk the perimeter: front edge, left edge, rear edge, right edge
-        bx = np.where(s < width, lf, np.where(s < width + length, lf - (s - width), np.where(s < 2 * width + length, -lr, -lr + (s - 2 * width - length))))
-        by = np.where(s < width, -wh + s, np.where(s < width + length, wh, np.where(s < 2 * width + length, wh - (s - width - length), -wh)))
-        bx = np.concatenate([bx, np.zeros_like(lf)], axis=1)  # and the drive centre
-        by = np.concatenate([by, np.zeros_like(lf)], axis=1)
+        bx, by = footprint_samples(self.body[envs], self._PERIM)
         x, y, yaw = (pose[:, k][:, None] for k in range(3))
         c, sn = np.cos(yaw), np.sin(yaw)
         wx, wy = x + c * bx - sn * by, y + sn * bx + c * by
