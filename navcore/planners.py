@@ -109,8 +109,7 @@ class FMMFollower:
         step = self.cfg.forward_step
         turn = math.radians(30.0)
         here_clear = self._clear(grid, cx, cy)
-        best_k, best_score = None, math.inf
-        admissible: set[int] = set()
+        steps: list[tuple[int, float, float]] = []  # (k, goal distance, clearance) of each feasible step
         for k in range(-5, 7):  # headings yaw + k * 30 deg, k = 0 is straight ahead
             h = pose.yaw + k * turn
             lx, ly = pose.x + step * math.cos(h), pose.y + step * math.sin(h)
@@ -119,13 +118,20 @@ class FMMFollower:
                 continue
             if not grid.line_free(pose.x, pose.y, lx, ly):
                 continue
-            land_clear = self._clear(grid, nx, ny)
-            if land_clear < self.body.radius + 0.02 and land_clear < here_clear + 0.02:
-                continue  # the body could not turn there, and it would be worse than here
-            score = (float(field[ny, nx]) - self.cfg.clearance_weight * min(land_clear, self.body.radius + 0.2)
-                     + 0.02 * abs(k))  # a small price per turn keeps the current heading on ties
             if k == 0 and self._was_blocked(DiscreteAction.MOVE_FORWARD, pose):
                 continue
+            steps.append((k, float(field[ny, nx]), self._clear(grid, nx, ny)))
+        # Prefer landings where the body can still turn in place, unless that leaves only steps
+        # away from the goal: the field already keeps the inflated body off obstacles, and
+        # refusing its only way forward made the robot shuttle between two cells for good.
+        roomy = [s for s in steps if not (s[2] < self.body.radius + 0.02 and s[2] < here_clear + 0.02)]
+        if not any(f < d_here - 0.05 for _, f, _ in roomy):
+            roomy = steps
+        best_k, best_score = None, math.inf
+        admissible: set[int] = set()
+        for k, f, land_clear in roomy:
+            score = (f - self.cfg.clearance_weight * min(land_clear, self.body.radius + 0.2)
+                     + 0.02 * abs(k))  # a small price per turn keeps the current heading on ties
             admissible.add(k)
             if score < best_score:
                 best_k, best_score = k, score
