@@ -226,3 +226,26 @@ def test_exploration_exhausted_when_nothing_is_left():
     rule.choose_target(n)
     assert rule.mode == "done" and rule.end_reason == "exploration_exhausted"
     assert math.isfinite(rule.spatial.geodesic_to(1.0, 3.1))
+
+
+def test_an_exploration_target_is_given_up_when_the_robot_stays_put():
+    # swaying in place at a frontier it cannot clear from there (the planner says at_goal every step), or
+    # wedged against furniture: after still_steps the frontier is blacklisted and exploration moves on
+    robot, obs = _scene()
+    rule = _rule(obs)
+    t = rule.choose_target(0)
+    assert t.source == "frontier"
+    n = rule.rc.still_steps
+    for step in range(1, n + 1):  # the first report anchors the spot
+        rule.report_progress(step, obs.pose, "at_goal", 0.0)
+    assert rule.target.source == "frontier" and not rule.spatial.frontier_blacklist
+    rule.report_progress(n + 1, obs.pose, "at_goal", 0.0)
+    assert rule.spatial.frontier_blacklist == [(t.x, t.y)]
+    reasons = [e.payload.reason for e in rule.outbox if isinstance(e.payload, TargetData)]
+    assert any("stayed within" in r for r in reasons)
+    # looking around in place does not count toward it
+    rule.choose_target(n + 2)
+    rule.target.spin = True
+    for step in range(n + 2, 3 * n):
+        rule.report_progress(step, obs.pose, "ok", None)
+    assert len(rule.spatial.frontier_blacklist) == 1

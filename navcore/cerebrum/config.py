@@ -65,6 +65,8 @@ class RuleConfig:
     merge_radius: float = 0.6  # m; sightings of one label closer than this are one node
     min_box_area_px: float = 60.0  # px^2; smaller boxes are too small to verify
     approach_stuck_steps: int = 25  # steps without progress toward a goal before it is blacklisted
+    still_steps: int = 30  # steps exploring within still_radius of one spot before its target is given up
+    still_radius: float = 0.3  # m; just over one 0.25 m step (engineering choice)
     relations_every: int = 10  # steps between relations calls for text goals with context
     initial_spin: bool = True  # look around (12 x 30 deg) before moving, as Habitat agents do
     spin_steps: int = 12

@@ -11,7 +11,9 @@ or small is verified again (stage 2) once the robot is within
 
 Recovery: a goal, waypoint or frontier the planner cannot reach, or toward
 which the robot makes no progress for ``approach_stuck_steps``, is dropped and
-blacklisted. With no waypoint and no frontier left the episode ends as
+blacklisted; so is an exploration target while the robot stays within
+``still_radius`` of one spot for ``still_steps`` (swaying at a frontier it
+cannot clear from there, or wedged against furniture). With no waypoint and no frontier left the episode ends as
 ``exploration_exhausted``.
 
 Every decision is emitted as a typed event payload into ``outbox`` (the
@@ -105,6 +107,8 @@ class RuleLayer(TargetSelection):
         self._last_frontier_step = -10**9
         self._no_target_count = 0
         self._progress_best = math.inf
+        self._still_anchor: tuple[float, float] | None = None  # where the robot has stayed since _still_step
+        self._still_step = 0
         self._progress_step = 0
         self._last_relations_step = -10**9
         self._unreachable_count = 0

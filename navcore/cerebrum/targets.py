@@ -143,6 +143,11 @@ class TargetSelection:
         """
         t = self.target
         if t is None or t.source == "none" or t.spin or self.mode == "done":
+            self._still_anchor = None  # looking around in place is not being stuck
+            return
+        if self._stayed_put(step, pose) and t.source in ("frontier", "waypoint"):
+            self._give_up_target(t, step, f"the robot stayed within {self.rc.still_radius:.1f} m of one spot "
+                                          f"for {self.rc.still_steps} steps")
             return
         d = math.hypot(t.x - pose.x, t.y - pose.y)
         if path_distance is not None and math.isfinite(path_distance):
@@ -158,6 +163,20 @@ class TargetSelection:
         if not (stuck or self._unreachable_count >= self.cfg.frontier.unreachable_after):
             return
         why = "unreachable in the map" if not stuck else f"no progress for {self.rc.approach_stuck_steps} steps"
+        self._give_up_target(t, step, why)
+
+    def _stayed_put(self, step: int, pose: Pose2D) -> bool:
+        """True once the robot has been within ``still_radius`` of one spot for ``still_steps`` steps."""
+        a = self._still_anchor
+        if a is None or math.hypot(pose.x - a[0], pose.y - a[1]) > self.rc.still_radius:
+            self._still_anchor, self._still_step = (pose.x, pose.y), step
+            return False
+        if step - self._still_step >= self.rc.still_steps:
+            self._still_anchor, self._still_step = (pose.x, pose.y), step
+            return True
+        return False
+
+    def _give_up_target(self, t: Target, step: int, why: str) -> None:
         self._progress_best, self._progress_step = math.inf, step
         self._unreachable_count = 0
         if t.source == "goal" and self.committed is not None:
