@@ -3,7 +3,7 @@
 # targets of issue 4. Each run writes benchmarks/results/<task>_<ablation>_<first>-<last>.json;
 # `python -m navcore.evaluate benchmarks/results/*.json` merges them into the table and the target checks.
 #
-#   bash benchmarks/cerebrum_table.sh            # everything (about 80 min with 2 workers on 2 cores)
+#   bash benchmarks/cerebrum_table.sh            # everything (about 50 min with 2 workers on 2 cores)
 #   ONLY=objectnav bash benchmarks/cerebrum_table.sh
 #
 # House seeds 1000-1209; none was used while developing (tuning used 0-10, 100-112, 200-212, 2000-2089).

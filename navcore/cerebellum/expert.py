@@ -23,7 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navcore.cerebellum.world import DT, accel_limited, footprint_samples, point_rect_distance, sample_edt
+from navcore.cerebellum.world import (
+    DT,
+    accel_limited,
+    footprint_samples,
+    point_rect_distance,
+    sample_edt,
+)
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,8 @@ Recovery: a goal, waypoint or frontier the planner cannot reach, or toward
 which the robot makes no progress for ``approach_stuck_steps``, is dropped and
 blacklisted; so is an exploration target while the robot stays within
 ``still_radius`` of one spot for ``still_steps`` (swaying at a frontier it
-cannot clear from there, or wedged against furniture). With no waypoint and no frontier left the episode ends as
-``exploration_exhausted``.
+cannot clear from there, or wedged against furniture). With no waypoint and
+no frontier left the episode ends as ``exploration_exhausted``.
 
 Every decision is emitted as a typed event payload into ``outbox`` (the
 navigator publishes them), with the images it concerns for the console.

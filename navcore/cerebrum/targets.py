@@ -145,7 +145,9 @@ class TargetSelection:
         if t is None or t.source == "none" or t.spin or self.mode == "done":
             self._still_anchor = None  # looking around in place is not being stuck
             return
-        if self._stayed_put(step, pose) and t.source in ("frontier", "waypoint"):
+        if t.source not in ("frontier", "waypoint"):
+            self._still_anchor = None  # waiting at a goal (re-verification) is not being stuck either
+        elif self._stayed_put(step, pose):
             self._give_up_target(t, step, f"the robot stayed within {self.rc.still_radius:.1f} m of one spot "
                                           f"for {self.rc.still_steps} steps")
             return
