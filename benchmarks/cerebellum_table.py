@@ -4,7 +4,9 @@ Each cell's JSON goes to ``benchmarks/results/cerebellum/<planner>_<robot>_<stat
 (the exact command is stored in it). Cells already on disk are reused unless
 ``--force``. Prints the markdown table on stdout.
 
-    nice .venv/bin/python benchmarks/cerebellum_table.py --planners drl,dwa,straight --episodes 30
+    nice .venv/bin/python benchmarks/cerebellum_table.py --planners drl,drl-raw,dwa,straight --episodes 30
+
+``drl`` is the shipped planner (policy + safety filter + stall recovery), ``drl-raw`` the policy alone.
 """
 
 from __future__ import annotations
@@ -28,11 +30,14 @@ def cell_path(planner: str, robot: str, dynamic: bool, maps: str) -> Path:
 
 
 def run_cell(planner: str, robot: str, dynamic: bool, maps: str, episodes: int, force: bool) -> dict:
+    """``planner`` is drl (with its safety filter), drl-raw (the policy alone), dwa or straight."""
     path = cell_path(planner, robot, dynamic, maps)
     if path.is_file() and not force:
         return json.loads(path.read_text())
-    cmd = ["fsunav", "cerebellum", "bench", "--planner", planner, "--robot", robot, "--maps", maps,
-           "--episodes", str(episodes), "--out", str(path.relative_to(ROOT))] + (["--dynamic"] if dynamic else [])
+    base = "drl" if planner == "drl-raw" else planner
+    cmd = ["fsunav", "cerebellum", "bench", "--planner", base, "--robot", robot, "--maps", maps,
+           "--episodes", str(episodes), "--out", str(path.relative_to(ROOT))] + (["--dynamic"] if dynamic else []) \
+        + (["--no-shield"] if planner == "drl-raw" else [])
     OUT.mkdir(parents=True, exist_ok=True)
     subprocess.run([sys.executable, "-m", "app.cli", *cmd[1:]], cwd=ROOT, check=True)
     d = json.loads(path.read_text())
@@ -43,7 +48,8 @@ def run_cell(planner: str, robot: str, dynamic: bool, maps: str, episodes: int, 
 
 def fmt(d: dict) -> str:
     t = d["mean_time_to_goal_s"]
-    return (f"| {d['robot']} | {d['planner']} | {'dynamic' if d['dynamic'] else 'static'} | {d['episodes']} | "
+    name = d["planner"] + ("" if d.get("shield", True) else "-raw")
+    return (f"| {d['robot']} | {name} | {'dynamic' if d['dynamic'] else 'static'} | {d['episodes']} | "
             f"{d['success_rate']:.2f} | {d['collision_rate']:.2f} | {d['timeout_rate']:.2f} | "
             f"{'-' if d.get('success_rate_1m') is None else format(d['success_rate_1m'], '.2f')} | "
             f"{'-' if t is None else f'{t:.1f}'} | {d['spl']:.2f} | {d['step_latency_ms_p50']:.3f} | {d['step_latency_ms_p99']:.2f} |")
@@ -51,7 +57,7 @@ def fmt(d: dict) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--planners", default="drl,dwa,straight")
+    ap.add_argument("--planners", default="drl,drl-raw,dwa,straight")
     ap.add_argument("--robots", default=",".join(ROBOTS))
     ap.add_argument("--maps", default="procedural:0:20")
     ap.add_argument("--episodes", type=int, default=30)

@@ -141,3 +141,49 @@ def test_drl_step_latency_is_sub_millisecond(weights):
         times.append(time.perf_counter() - t0)
     # generous bound: the test machine is shared; benchmarks/bench_cerebellum.py measures the real figure
     assert np.median(times) < 2e-3
+
+
+def _wall_ahead(x: float, half: float = 2.0, step: float = 0.02) -> np.ndarray:
+    ys = np.arange(-half, half + 1e-9, step)
+    return np.stack([np.full_like(ys, x), ys], 1)
+
+
+def test_shield_passes_safe_commands_and_brakes_before_a_wall():
+    from navcore.cerebellum.shield import SafetyShield
+
+    body = PRESETS["go2"]  # l_front 0.35 m, a_v_max limits the stopping distance
+    from navcore.cerebellum.features import BodyLimits
+
+    lim = BodyLimits.from_embodiment(body)
+    shield = SafetyShield(lim.dims, lim.limits, 0.1)
+    fast = np.array([body.v_max, 0.0])
+    # open space: unchanged
+    np.testing.assert_allclose(shield.filter(_wall_ahead(20.0), fast, fast), fast)
+    # a wall just beyond the front overhang plus the stopping distance v^2 / (2 a) at full speed
+    stop = body.v_max * 0.1 + body.v_max ** 2 / (2 * body.a_v_max)
+    wall = _wall_ahead(body.l_front + 0.8 * stop)
+    out = shield.filter(wall, fast, fast)
+    assert out[0] < fast[0]
+    # the returned command, executed and then braked, keeps the footprint off the wall
+    assert shield._clearance(wall, out[None, :], fast)[0] > 0.0
+    far = _wall_ahead(body.l_front + stop + 0.1)
+    np.testing.assert_allclose(shield.filter(far, fast, fast), fast)
+    # already closer than the margin: turning away in place is allowed, driving on is not
+    tight = _wall_ahead(body.l_front + 0.01)
+    out = shield.filter(tight, np.array([0.3, 0.0]), np.zeros(2))
+    assert out[0] == 0.0
+    assert shield.interventions >= 2
+
+
+def test_drl_recovery_turns_in_place_after_a_stall(weights):
+    body = PRESETS["go2"]
+    p = DRLPlanner(body, weights[2])
+    p.command = lambda points, goal, vel: np.zeros(2)  # a policy that parks
+    obs = _obs(room_scan(180), pose=Pose2D(1.0, 0.5, 0.0))
+    cmds = [p.plan(obs, (3.5, 2.0)) for _ in range(25)]
+    assert p.recoveries == 1
+    # the recovery turns toward the side of the target (left here), within the limits
+    assert cmds[-1].v == 0.0 and cmds[-1].w > 0.0
+    raw = DRLPlanner(body, weights[2], shield=False)
+    raw.command = lambda points, goal, vel: np.zeros(2)
+    assert all(raw.plan(obs, (3.5, 2.0)).w == 0.0 for _ in range(25)) and raw.recoveries == 0

@@ -58,3 +58,37 @@ def test_smoke_run_writes_artefacts_resumes_and_repeats(tmp_path):
     log2 = train(cfg2, tmp_path / "a", resume=True, quiet=True)
     assert log2["rows"][-1]["step"] == 480
     assert json.loads((tmp_path / "a" / "card.json").read_text())["training_steps"] == 480
+
+
+def test_dagger_phase_fits_the_teacher_then_hands_over_to_sac(tmp_path):
+    from navcore.cerebellum.expert import GeodesicExpert
+
+    torch.set_num_threads(1)
+    torch.manual_seed(0)
+    cfg = TrainConfig(**SMALL)
+    env = NavEnv(8, stage_sampler(Curriculum(), STAGES, BodyRange(), 0.0, map_cells=128), seed=1, grid_shape=(128, 128))
+    teacher = GeodesicExpert()
+    replay = Replay(2000, N_SECTORS, STATE_DIM)
+    obs = env.reset()
+    for _ in range(100):
+        labels = teacher.act(env)
+        nobs, r, term, _, final, _ = env.step(labels)
+        replay.add(obs, labels, r, final, term.astype(np.float32), labels)
+        obs = nobs
+    agent = SAC(cfg)
+    probe = replay.sample(np.random.default_rng(2), 512)
+
+    def mse() -> float:
+        with torch.no_grad():
+            feat = agent.encoder(probe["phi"], probe["d"], probe["state"][:, 9:12])
+            return float(((torch.tanh(agent.actor(feat, probe["state"])[0]) - probe["teacher"]) ** 2).sum(-1).mean())
+
+    before = mse()
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        agent.imitate(replay.sample(rng, 64))
+    assert mse() < 0.6 * before
+    # a run with a DAgger phase logs the regression loss first, then SAC's
+    log = train(TrainConfig(total_steps=8 * 40, seed=3, imitation_until=8 * 20, **SMALL), tmp_path / "d", quiet=True)
+    keys = [set(r) for r in log["rows"]]
+    assert any("bc_mse" in k for k in keys) and "q_loss" in keys[-1]

@@ -28,6 +28,7 @@ def train_command(
     bc_weight: float | None = typer.Option(None, "--bc-weight", help="Behaviour-cloning weight, held constant (default: 1.0 fading to 0.5)."),
     teacher_envs: float | None = typer.Option(None, "--teacher-envs", help="Share of envs the teacher drives, held constant (default: 0.25 fading to 0.1)."),
     teacher_speed_margin: float = typer.Option(0.0, "--teacher-speed-margin", help="Extra teacher clearance at full speed (m)."),
+    imitate_until: int = typer.Option(0, "--imitate-until", help="DAgger toward the teacher until this env step of the run, then SAC."),
 ) -> None:
     """Train the PointNet + SAC planner with the size curriculum."""
     if steps <= 0 or envs <= 0 or eval_every <= 0 or checkpoint_every <= 0 or window <= 0:
@@ -37,13 +38,17 @@ def train_command(
     if (bc_weight is not None and bc_weight < 0) or (teacher_envs is not None and not 0.0 <= teacher_envs <= 1.0) \
             or teacher_speed_margin < 0:
         fail("--bc-weight and --teacher-speed-margin must be >= 0, --teacher-envs in [0, 1]")
+    if imitate_until < 0:
+        fail("--imitate-until must be >= 0")
+    if imitate_until and not teacher:
+        fail("--imitate-until needs the teacher (drop --no-teacher)")
     if resume and not (out / "checkpoint.pt").is_file():
         fail(f"--resume: no checkpoint at {out / 'checkpoint.pt'}")
     from navcore.cerebellum.train import TrainConfig, train
 
     cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every,
                       promote_at=promote_at, promote_window=window, teacher=teacher,
-                      teacher_speed_margin=teacher_speed_margin)
+                      teacher_speed_margin=teacher_speed_margin, imitation_until=imitate_until)
     if bc_weight is not None:
         cfg = replace(cfg, bc_weight=bc_weight, bc_weight_final=bc_weight)
     if teacher_envs is not None:
@@ -62,6 +67,7 @@ def bench_command(
     out: Path = typer.Option(Path("bench.json"), "--out", help="Where the JSON result goes."),
     weights: Path | None = typer.Option(None, "--weights", help="policy.npz for --planner drl (default: shipped)."),
     seed: int = typer.Option(0, "--seed", help="Start/goal and people sampling seed."),
+    shield: bool = typer.Option(True, "--shield/--no-shield", help="drl: the footprint safety filter and stall recovery (default on)."),
 ) -> None:
     """Run a local planner on held-out maps and write success / collision / timeout / latency JSON."""
     from navcore.cerebellum.bench import BenchError, run_bench
@@ -70,7 +76,7 @@ def bench_command(
     if episodes <= 0:
         fail("--episodes must be positive")
     try:
-        result = run_bench(planner, robot, maps, episodes, dynamic=dynamic, weights=weights, seed=seed)
+        result = run_bench(planner, robot, maps, episodes, dynamic=dynamic, weights=weights, seed=seed, shield=shield)
     except (BenchError, EmbodimentError) as exc:
         fail(str(exc))
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -7,7 +7,8 @@ planner never sees the map: like in the navigator, it gets a sub-goal
 odometry pose and velocity. Episode k is the same for every planner (its own
 seed), so planners are compared on identical start/goal pairs and people.
 ``step_latency_ms_*`` time ``planner.plan`` only (features + network or DWA
-rollouts), not the simulator's ray casting.
+rollouts, plus the DRL planner's safety filter when it is on), not the
+simulator's ray casting.
 """
 
 from __future__ import annotations
@@ -101,7 +102,7 @@ def _body_array(b: Embodiment) -> np.ndarray:
 
 
 def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool = False,
-              weights: Path | None = None, seed: int = 0, dwa: DWAConfig | None = None) -> dict:
+              weights: Path | None = None, seed: int = 0, dwa: DWAConfig | None = None, shield: bool = True) -> dict:
     if planner not in ("drl", "dwa", "straight"):
         raise BenchError(f"unknown planner {planner!r}: use drl, dwa or straight")
     body = parse_body(robot)
@@ -132,7 +133,7 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
 
     env = NavEnv(n, sampler, seed=seed, grid_shape=shape, res=grids[0].res, episode=EpisodeConfig(), noise=False)
     env.rng_for_reset = next_rng
-    planners = [make_planner(planner, body, weights, dwa) for _ in range(n)]
+    planners = [make_planner(planner, body, weights, dwa, shield) for _ in range(n)]
     try:
         env.reset()
     except RuntimeError:
@@ -170,7 +171,12 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
                               "time_s": round(o.steps * DT, 2), "path_length": round(o.path_length, 3),
                               "geodesic": round(o.geodesic, 3)}
     rows = [results[k] for k in sorted(results)]
-    return summarise(planner, body, maps, dynamic, rows, latencies, time.perf_counter() - t_start, weights, seed)
+    out = summarise(planner, body, maps, dynamic, rows, latencies, time.perf_counter() - t_start, weights, seed)
+    if planner == "drl":
+        out["shield"] = shield  # the footprint safety filter and stall recovery (navcore.cerebellum.shield)
+        out["shield_interventions"] = int(sum(p.shield.interventions for p in planners if p.shield is not None))
+        out["recoveries"] = int(sum(p.recoveries for p in planners))
+    return out
 
 
 def summarise(planner: str, body: Embodiment, maps: str, dynamic: bool, rows: list[dict], latencies: list[float],

@@ -45,6 +45,11 @@ class ExpertConfig:
     speed_margin: float = 0.0  # m of extra clearance at full speed (scaled by the rollout's v / v_max)
     people_margin: float = 0.1  # m kept from people on top of ``safety``
     perimeter_points: int = 24  # footprint samples (plus the drive centre)
+    # m of score per m of geodesic descent in the direction the rollout ends facing (probed ``heading_probe``
+    # ahead): a turn in place toward the way on beats one away from it, so the labels in tight spots turn
+    # consistently toward the path instead of flipping sign (which a regressing student averages to zero)
+    w_heading: float = 0.3
+    heading_probe: float = 0.3  # m
 
 
 class GeodesicExpert:
@@ -102,7 +107,12 @@ class GeodesicExpert:
         ey = np.take_along_axis(y, last[..., None], 2)[..., 0]
         geo = sample_edt(env.geo, w.origin, w.res, ex, ey)  # the geodesic field, looked up like a distance field
         geo = np.where(np.isfinite(geo) & (geo >= 0), geo, 1e3)
-        score = -geo + cfg.w_clearance * np.minimum(clear, cfg.clearance_cap)
+        eth = np.take_along_axis(th_end, last[..., None], 2)[..., 0]
+        ahead = sample_edt(env.geo, w.origin, w.res, ex + cfg.heading_probe * np.cos(eth), ey + cfg.heading_probe * np.sin(eth))
+        ahead = np.where(np.isfinite(ahead) & (ahead >= 0), ahead, 1e3)
+        descent = np.clip(ahead - geo, -cfg.heading_probe, cfg.heading_probe)  # -probe: facing straight down the field
+        descent = descent * np.clip(geo / (2 * cfg.heading_probe), 0.0, 1.0)  # fades out at the goal (no way on there)
+        score = -geo - cfg.w_heading * descent + cfg.w_clearance * np.minimum(clear, cfg.clearance_cap)
         # faster rollouts must keep more room: a learner copying the teacher brakes a little late
         ok = clear > cfg.safety + cfg.speed_margin * self.grid[None, :, 0]
         parked = (self.grid[:, 0] == 0.0) & (self.grid[:, 1] == 0.0)

@@ -18,6 +18,7 @@ import numpy as np
 from navcore.cerebellum.dwa import DWA, DWAConfig
 from navcore.cerebellum.features import BodyLimits, action_to_velocity, sector_points, state_vector
 from navcore.cerebellum.policy import NumpyPolicy
+from navcore.cerebellum.shield import SafetyShield
 from navcore.cerebellum.world import DT, accel_limited
 from navcore.embodiment import Embodiment
 from navcore.types import Observation, VelocityCommand
@@ -29,6 +30,14 @@ DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "weights" / "policy.npz"
 class PlannerConfig:
     dt: float = DT  # s, the navigator's 10 Hz control period (the policy was trained at it)
     goal_tolerance: float = 0.3  # m; within this of the target the planner brakes (training's arrival radius)
+    # DRL stall recovery (with the shield): moved < stall_distance and turned < stall_turn over the last
+    # stall_s short of the target -> turn in place for recovery_s at recovery_w x w_max, first toward the
+    # target's side (the other way if the shield blocks it), then the policy again
+    stall_s: float = 2.0
+    stall_distance: float = 0.1  # m
+    stall_turn: float = 0.35  # rad
+    recovery_s: float = 2.0
+    recovery_w: float = 0.7  # share of w_max
 
 
 class _Base:
@@ -58,23 +67,77 @@ class _Base:
 
 
 class DRLPlanner(_Base):
-    """The cerebellum: PointNet + SAC actor, numpy forward pass (one thread, ~0.1-0.2 ms)."""
+    """The cerebellum: PointNet + SAC actor, numpy forward pass (one thread, ~0.1-0.2 ms).
 
-    def __init__(self, embodiment: Embodiment, weights_path: str | Path | None = None, cfg: PlannerConfig = PlannerConfig()):
+    With ``shield`` (the default) the policy's command passes the footprint
+    safety filter of :mod:`navcore.cerebellum.shield`, which only lowers speed,
+    and a robot that has stalled short of its target for ``stall_s`` turns in
+    place for ``recovery_s`` before the policy drives again (the "spin"
+    recovery of Nav2 and move_base): the policy alone can park in front of an
+    obstacle it would have to turn away from, and the filter keeps it there.
+    ``shield=False`` is the policy alone (the benchmark's ``drl-raw``).
+    """
+
+    def __init__(self, embodiment: Embodiment, weights_path: str | Path | None = None, cfg: PlannerConfig = PlannerConfig(),
+                 shield: bool = True):
         super().__init__(embodiment, cfg)
         path = Path(weights_path) if weights_path is not None else DEFAULT_WEIGHTS
         if not path.is_file():
             raise FileNotFoundError(f"no cerebellum weights at {path}; train with `fsunav cerebellum train`")
         self.policy = NumpyPolicy(path)
+        self.shield = SafetyShield(self.dims, self.limits, cfg.dt) if shield else None
+        self.recover = shield  # the recovery turn comes with the shield (it is what keeps the turn safe)
+        self.recoveries = 0
+        self._poses: list[tuple[float, float, float]] = []
+        self._recovery_left = 0
+        self._recovery_sign = 1.0
+
+    def reset(self) -> None:
+        super().reset()
+        self._poses.clear()
+        self._recovery_left = 0
+
+    def _stalled(self, observation: Observation) -> bool:
+        p = observation.pose
+        self._poses.append((p.x, p.y, p.yaw))
+        window = max(2, int(round(self.cfg.stall_s / self.cfg.dt)))
+        del self._poses[:-window]
+        if len(self._poses) < window:
+            return False
+        x0, y0, _ = self._poses[0]
+        yaws = np.unwrap([q[2] for q in self._poses])
+        return math.hypot(p.x - x0, p.y - y0) < self.cfg.stall_distance and np.ptp(yaws) < self.cfg.stall_turn
 
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)
         if dist < self.cfg.goal_tolerance:
+            self._recovery_left = 0
             return self._stop(vel)
-        return self._finish(self.command(observation.points, goal, vel), vel)
+        stalled = self._stalled(observation) if self.recover else False
+        if stalled and self._recovery_left == 0:
+            self._recovery_left = int(round(self.cfg.recovery_s / self.cfg.dt))
+            bearing = math.atan2(goal[1], goal[0])
+            self._recovery_sign = 1.0 if bearing >= 0 else -1.0
+            self.recoveries += 1
+            self._poses.clear()
+        if self._recovery_left > 0:
+            self._recovery_left -= 1
+            desired = np.array([0.0, self._recovery_sign * self.cfg.recovery_w * self.limits[1]])
+            if self.shield is not None:
+                safe = self.shield.filter(observation.points, desired, vel)
+                if safe[1] == 0.0:  # this way round is blocked: the other way
+                    self._recovery_sign = -self._recovery_sign
+                    safe = self.shield.filter(observation.points, -desired, vel)
+                desired = safe
+            return self._finish(desired, vel)
+        desired = self.command(observation.points, goal, vel)
+        if self.shield is not None:
+            desired = self.shield.filter(observation.points, desired, vel)
+        return self._finish(desired, vel)
 
     def command(self, points: np.ndarray | None, goal: np.ndarray, vel: np.ndarray) -> np.ndarray:
-        """Robot-frame points and goal, current (v, w) -> desired (v, w) before acceleration limits."""
+        """Robot-frame points and goal, current (v, w) -> the policy's desired (v, w) (before the shield and
+        the acceleration limits)."""
         phi, d = sector_points(points)
         state = state_vector(goal, vel, self.limits, self.dims)
         action = self.policy.act(phi, d, self.dims, state)
@@ -117,10 +180,10 @@ class StraightPlanner(_Base):
 
 
 def make_planner(name: str, embodiment: Embodiment, weights_path: str | Path | None = None,
-                 dwa: DWAConfig | None = None):
-    """drl | dwa | straight -> a planner for this body."""
+                 dwa: DWAConfig | None = None, shield: bool = True):
+    """drl | dwa | straight -> a planner for this body (``shield``: the DRL planner's safety filter)."""
     if name == "drl":
-        return DRLPlanner(embodiment, weights_path)
+        return DRLPlanner(embodiment, weights_path, shield=shield)
     if name == "dwa":
         return DWAPlanner(embodiment, dwa or DWAConfig())
     if name == "straight":

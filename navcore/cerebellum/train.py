@@ -67,6 +67,17 @@ class TrainConfig:
     teacher_fade_steps: int = 600_000
     teacher_safety: float = 0.04  # m, the teacher's minimum footprint clearance (ExpertConfig.safety)
     teacher_speed_margin: float = 0.0  # m of extra teacher clearance at full speed (ExpertConfig.speed_margin)
+    # DAgger (Ross et al. 2011, "A Reduction of Imitation Learning and Structured Prediction to No-Regret
+    # Online Learning"): until env step ``imitation_until`` the policy drives (its deterministic action plus
+    # a little noise; a share of envs follows the teacher), every visited state is labelled by the teacher,
+    # and encoder + actor are fitted to the labels by regression; the critics are not updated. SAC (with the
+    # BC term above) takes over afterwards and finds every stored transition, rewards included, in the buffer.
+    imitation_until: int = 0
+    imitation_updates_per_step: int = 4
+    imitation_lr: float = 3e-4
+    imitation_noise: float = 0.1  # std of the Gaussian added to the policy's normalised action
+    imitation_teacher_envs: float = 0.25  # share of envs the teacher drives during imitation
+    imitation_log_std: float = -1.5  # the actor's log-std head is pulled here, so SAC starts from a calm policy
     net: NetConfig = field(default_factory=NetConfig)
 
 
@@ -121,6 +132,7 @@ class SAC:
         self.q_opt = torch.optim.Adam(list(self.critic.parameters()) + list(self.encoder.parameters()), lr=cfg.lr)
         self.pi_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr)
         self.a_opt = torch.optim.Adam([self.log_alpha], lr=cfg.lr)
+        self.im_opt = torch.optim.Adam(list(self.encoder.parameters()) + list(self.actor.parameters()), lr=cfg.imitation_lr)
 
     @torch.no_grad()
     def act(self, obs: dict, deterministic: bool = False) -> np.ndarray:
@@ -187,13 +199,29 @@ class SAC:
         return {"q_loss": float(q_loss.detach()), "pi_loss": float(pi_loss.detach()), "alpha": float(alpha), "q_mean": float(q1.mean().detach()),
                 "beta": float(self.encoder.beta.detach()), "bc_keep": bc_share}
 
+    def imitate(self, b: dict[str, torch.Tensor]) -> dict[str, float]:
+        """One DAgger regression step: encoder + actor mean toward the teacher's labels."""
+        feat = self.encoder(b["phi"], b["d"], _dims(b["state"]))
+        mean, log_std = self.actor(feat, b["state"])
+        err = ((torch.tanh(mean) - b["teacher"]) ** 2).sum(-1).mean()
+        loss = err + 0.01 * ((log_std - self.cfg.imitation_log_std) ** 2).mean()
+        self.im_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.im_opt.step()
+        return {"bc_mse": float(err.detach()), "beta": float(self.encoder.beta.detach())}
+
+    def sync_targets(self) -> None:
+        """Copy the encoder into its target (the critics' TD targets read it) when SAC takes over from imitation."""
+        self.encoder_t.load_state_dict(self.encoder.state_dict())
+
     def state_dict(self) -> dict:
         return {k: getattr(self, k).state_dict() for k in ("encoder", "actor", "critic", "encoder_t", "critic_t",
-                                                            "q_opt", "pi_opt", "a_opt")} | {"log_alpha": self.log_alpha.detach().clone()}
+                                                            "q_opt", "pi_opt", "a_opt", "im_opt")} | {"log_alpha": self.log_alpha.detach().clone()}
 
     def load_state_dict(self, d: dict) -> None:
-        for k in ("encoder", "actor", "critic", "encoder_t", "critic_t", "q_opt", "pi_opt", "a_opt"):
-            getattr(self, k).load_state_dict(d[k])
+        for k in ("encoder", "actor", "critic", "encoder_t", "critic_t", "q_opt", "pi_opt", "a_opt", "im_opt"):
+            if k in d:  # checkpoints from before the imitation phase have no im_opt
+                getattr(self, k).load_state_dict(d[k])
         with torch.no_grad():
             self.log_alpha.copy_(d["log_alpha"])
 
@@ -356,13 +384,24 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
         write_card(out, cfg, step, wall, curriculum, log)
         plot_curves(log, out / "learning_curve.png")
 
+    if cfg.imitation_until > step and teacher is None:
+        raise ValueError("imitation needs the teacher (TrainConfig.teacher)")
+    was_imitating = False
     while step < cfg.total_steps:
-        if step < start_learning and not resume:
+        imitating = step < cfg.imitation_until
+        if was_imitating and not imitating:
+            agent.sync_targets()
+        was_imitating = imitating
+        if imitating:
+            action = agent.act(obs, deterministic=True)
+            action = np.clip(action + rng.normal(0.0, cfg.imitation_noise, action.shape), -1.0, 1.0).astype(np.float32)
+        elif step < start_learning and not resume:
             action = rng.uniform(-1, 1, (cfg.n_envs, 2)).astype(np.float32)
         else:
             action = agent.act(obs)
         labels = teacher.act(env) if teacher is not None else None
-        n_teach = int(round(fade(cfg.teacher_envs, cfg.teacher_envs_final) * cfg.n_envs)) if teacher is not None else 0
+        share = cfg.imitation_teacher_envs if imitating else fade(cfg.teacher_envs, cfg.teacher_envs_final)
+        n_teach = int(round(share * cfg.n_envs)) if teacher is not None else 0
         if n_teach:  # the first n_teach envs follow the teacher, with a little exploration noise
             noise = rng.normal(0.0, 0.1, (n_teach, 2)).astype(np.float32)
             action[:n_teach] = np.clip(labels[:n_teach] + noise, -1.0, 1.0)
@@ -378,7 +417,11 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
                 continue
             if curriculum.record(o.group, o.stage, o.success, step) and not quiet:
                 print(f"step {step}: group {o.group} promoted to stage {curriculum.stage[o.group]}", file=sys.stderr, flush=True)
-        if step >= start_learning and replay.n >= cfg.batch_size:
+        if imitating and replay.n >= cfg.batch_size:
+            for _ in range(cfg.imitation_updates_per_step):
+                losses.append(agent.imitate(replay.sample(rng, cfg.batch_size)))
+                n_upd += 1
+        elif step >= start_learning and replay.n >= cfg.batch_size:
             bc_w = fade(cfg.bc_weight, cfg.bc_weight_final) if teacher is not None else 0.0
             for _ in range(cfg.updates_per_step):
                 losses.append(agent.update(replay.sample(rng, cfg.batch_size), bc_w))
@@ -386,14 +429,14 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
         now = time.time()
         if now - last_log >= cfg.log_every_s or step >= cfg.total_steps:
             last_log = now
-            lo = {k: float(np.mean([x[k] for x in losses])) for k in losses[0]} if losses else {}
+            lo = {k: float(np.mean([x[k] for x in losses if k in x])) for k in sorted({k for x in losses for k in x})}
             losses.clear()
             row = {"step": step, "wall_s": round(wall0 + now - t0, 1), "updates": n_upd, **lo,
                    "groups": [tally.rates(g) | {"stage": curriculum.stage[g]} for g in range(curriculum.n_groups)]}
             log["rows"].append(row)
             if not quiet:
                 groups = " ".join(f"g{g}:s{r['stage']} {r['success']:.2f}/{r['collision']:.2f}" for g, r in enumerate(row["groups"]))
-                _progress(step, cfg.total_steps, t0, step0, f"upd {n_upd} q {lo.get('q_loss', 0):.3f} a {lo.get('alpha', 0):.3f} | {groups}")
+                _progress(step, cfg.total_steps, t0, step0, (f"upd {n_upd} bc {lo['bc_mse']:.3f}" if "bc_mse" in lo else f"upd {n_upd} q {lo.get('q_loss', 0):.3f} a {lo.get('alpha', 0):.3f}") + f" | {groups}")
         if step >= next_eval:
             next_eval += cfg.eval_every
             ev = evaluate(agent, cfg, curriculum)

@@ -1,0 +1,89 @@
+"""A safety filter between a local planner and the motors: slow down before the footprint would touch.
+
+Deployed robots put a collision monitor under whatever drives them (Nav2's
+``collision_monitor`` "approach" mode is one: it scales the commanded speed so
+that the robot would stop before a collision). This is the same idea for our
+rectangular bodies and their acceleration limits. For a desired (v, w), it
+rolls out what the robot would really do: one control period of the
+acceleration-limited command, then a full brake (both v and w) at the body's
+accelerations. If the footprint along that rollout comes closer than
+``margin`` to any obstacle point of the current scan, it tries the same turn
+rate at lower speeds, then turning in place, then standing still, and
+returns the first command that keeps the margin. When the robot is already
+closer than the margin, a command passes if it does not bring the footprint
+any closer, so the filter never freezes a robot that can back out of a
+squeeze by turning.
+
+It only ever lowers speed and never steers toward anything: the planner
+above it still decides where to go. The cost is one vectorised rollout of a
+few candidates over the nearby scan points; one rollout when the command is safe.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from navcore.cerebellum.world import accel_limited, point_rect_distance
+
+
+@dataclass(frozen=True)
+class ShieldConfig:
+    margin: float = 0.03  # m of footprint clearance the braking rollout must keep
+    extra_time: float = 0.2  # s simulated after the robot has stopped (sensor and actuation lag)
+    sim_dt: float = 0.1  # s between rollout poses
+    speed_fractions: tuple[float, ...] = (1.0, 0.7, 0.45, 0.25, 0.1)  # of the desired v, tried in order
+    reach: float = 1.0  # m beyond the rollout's travel within which points are checked
+
+
+class SafetyShield:
+    def __init__(self, dims: np.ndarray, limits: np.ndarray, dt: float, cfg: ShieldConfig = ShieldConfig()):
+        self.lf, self.lr, self.wh = (float(x) for x in dims)
+        self.limits = np.asarray(limits, dtype=np.float64)
+        self.dt, self.cfg = dt, cfg
+        self.interventions = 0  # commands changed since construction (for logs and tests)
+
+    def _clearance(self, pts: np.ndarray, cmds: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Minimum footprint clearance (C,) along each candidate's execute-then-brake rollout."""
+        cfg = self.cfg
+        v_max, w_max, a_v, a_w = self.limits
+        first = accel_limited(cmds, np.broadcast_to(vel, cmds.shape), self.limits, self.dt)  # (C, 2)
+        t_stop = np.maximum(first[:, 0] / a_v, np.abs(first[:, 1]) / a_w)
+        n = int(np.ceil((self.dt + float(t_stop.max()) + cfg.extra_time) / cfg.sim_dt)) + 1
+        t = np.arange(1, n + 1) * cfg.sim_dt  # (n,)
+        after = np.maximum(t - self.dt, 0.0)[None, :]
+        v = np.where(t[None, :] <= self.dt, first[:, :1], np.maximum(first[:, :1] - a_v * after, 0.0))  # (C, n)
+        w = np.where(t[None, :] <= self.dt, first[:, 1:], np.sign(first[:, 1:]) * np.maximum(np.abs(first[:, 1:]) - a_w * after, 0.0))
+        th = np.cumsum(w * cfg.sim_dt, axis=1)
+        mid = th - 0.5 * w * cfg.sim_dt
+        x = np.cumsum(v * cfg.sim_dt * np.cos(mid), axis=1)
+        y = np.cumsum(v * cfg.sim_dt * np.sin(mid), axis=1)
+        # points in each rollout pose's frame: (C, n, P)
+        dx, dy = pts[None, None, :, 0] - x[..., None], pts[None, None, :, 1] - y[..., None]
+        c, s = np.cos(th)[..., None], np.sin(th)[..., None]
+        px, py = c * dx + s * dy, -s * dx + c * dy
+        return point_rect_distance(px, py, self.lf, self.lr, self.wh).min(axis=(1, 2))
+
+    def filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Desired (v, w) -> the fastest candidate whose braking rollout keeps the margin."""
+        desired = np.asarray(desired, dtype=np.float64)
+        if points is None or len(points) == 0:
+            return desired
+        pts = np.asarray(points, dtype=np.float64)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        reach = max(self.lf, self.lr, self.wh) + self.limits[0] ** 2 / (2 * self.limits[2]) + self.cfg.reach
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < reach]
+        if len(pts) == 0:
+            return desired
+        now = float(point_rect_distance(pts[:, 0], pts[:, 1], self.lf, self.lr, self.wh).min())
+        need = min(self.cfg.margin, now - 1e-3)  # already inside the margin: just do not get closer
+        vel = np.asarray(vel, dtype=np.float64)
+        if self._clearance(pts, desired[None, :], vel)[0] > need:  # the common case: one rollout
+            return desired
+        v_des, w_des = float(desired[0]), float(desired[1])
+        cands = [(f * v_des, w_des) for f in self.cfg.speed_fractions[1:]] + [(0.0, w_des), (0.0, 0.0)]
+        clear = self._clearance(pts, np.array(cands), vel)
+        ok = np.flatnonzero(clear > need)
+        self.interventions += 1
+        return np.array(cands[int(ok[0]) if len(ok) else len(cands) - 1])
