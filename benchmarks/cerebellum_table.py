@@ -63,12 +63,14 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=30)
     ap.add_argument("--modes", default="static,dynamic")
     ap.add_argument("--force", action="store_true")
+    ap.add_argument("--force-planners", default="", help="re-run only these planners' cells (e.g. drl,drl-raw)")
     args = ap.parse_args()
     rows = []
     for robot in args.robots.split(","):
         for mode in args.modes.split(","):
             for planner in args.planners.split(","):
-                d = run_cell(planner, robot, mode == "dynamic", args.maps, args.episodes, args.force)
+                force = args.force or planner in args.force_planners.split(",")
+                d = run_cell(planner, robot, mode == "dynamic", args.maps, args.episodes, force)
                 rows.append(fmt(d))
                 print(rows[-1], file=sys.stderr, flush=True)
     print("| robot | planner | obstacles | episodes | success | collision | timeout | within 1 m | time to goal (s) | SPL | step p50 (ms) | step p99 (ms) |")

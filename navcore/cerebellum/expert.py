@@ -47,8 +47,10 @@ class ExpertConfig:
     perimeter_points: int = 24  # footprint samples (plus the drive centre)
     # m of score per m of geodesic descent in the direction the rollout ends facing (probed ``heading_probe``
     # ahead): a turn in place toward the way on beats one away from it, so the labels in tight spots turn
-    # consistently toward the path instead of flipping sign (which a regressing student averages to zero)
-    w_heading: float = 0.3
+    # consistently toward the path instead of flipping sign (which a regressing student averages to zero).
+    # Off by default: the shipped DAgger run trained without it; a run continued with 0.3 validated lower
+    # (0.78 vs 0.83, though from a different start; docs/cerebellum.md)
+    w_heading: float = 0.0
     heading_probe: float = 0.3  # m
 
 
