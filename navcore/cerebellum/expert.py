@@ -109,12 +109,14 @@ class GeodesicExpert:
         ey = np.take_along_axis(y, last[..., None], 2)[..., 0]
         geo = sample_edt(env.geo, w.origin, w.res, ex, ey)  # the geodesic field, looked up like a distance field
         geo = np.where(np.isfinite(geo) & (geo >= 0), geo, 1e3)
-        eth = np.take_along_axis(th_end, last[..., None], 2)[..., 0]
-        ahead = sample_edt(env.geo, w.origin, w.res, ex + cfg.heading_probe * np.cos(eth), ey + cfg.heading_probe * np.sin(eth))
-        ahead = np.where(np.isfinite(ahead) & (ahead >= 0), ahead, 1e3)
-        descent = np.clip(ahead - geo, -cfg.heading_probe, cfg.heading_probe)  # -probe: facing straight down the field
-        descent = descent * np.clip(geo / (2 * cfg.heading_probe), 0.0, 1.0)  # fades out at the goal (no way on there)
-        score = -geo - cfg.w_heading * descent + cfg.w_clearance * np.minimum(clear, cfg.clearance_cap)
+        score = -geo + cfg.w_clearance * np.minimum(clear, cfg.clearance_cap)
+        if cfg.w_heading > 0.0:  # a second field lookup per rollout: only when the term is on
+            eth = np.take_along_axis(th_end, last[..., None], 2)[..., 0]
+            ahead = sample_edt(env.geo, w.origin, w.res, ex + cfg.heading_probe * np.cos(eth), ey + cfg.heading_probe * np.sin(eth))
+            ahead = np.where(np.isfinite(ahead) & (ahead >= 0), ahead, 1e3)
+            descent = np.clip(ahead - geo, -cfg.heading_probe, cfg.heading_probe)  # -probe: facing straight down the field
+            descent = descent * np.clip(geo / (2 * cfg.heading_probe), 0.0, 1.0)  # fades out at the goal (no way on there)
+            score = score - cfg.w_heading * descent
         # faster rollouts must keep more room: a learner copying the teacher brakes a little late
         ok = clear > cfg.safety + cfg.speed_margin * self.grid[None, :, 0]
         parked = (self.grid[:, 0] == 0.0) & (self.grid[:, 1] == 0.0)

@@ -42,6 +42,8 @@ class SafetyShield:
         self.lf, self.lr, self.wh = (float(x) for x in dims)
         self.limits = np.asarray(limits, dtype=np.float64)
         self.dt, self.cfg = dt, cfg
+        # points farther than the body's extent + its braking distance from v_max + ``reach`` cannot matter
+        self.reach = max(self.lf, self.lr, self.wh) + self.limits[0] ** 2 / (2 * self.limits[2]) + cfg.reach
         self.interventions = 0  # commands changed since construction (for logs and tests)
 
     def _clearance(self, pts: np.ndarray, cmds: np.ndarray, vel: np.ndarray) -> np.ndarray:
@@ -72,8 +74,7 @@ class SafetyShield:
             return desired
         pts = np.asarray(points, dtype=np.float64)
         pts = pts[np.isfinite(pts).all(axis=1)]
-        reach = max(self.lf, self.lr, self.wh) + self.limits[0] ** 2 / (2 * self.limits[2]) + self.cfg.reach
-        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < reach]
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < self.reach]
         if len(pts) == 0:
             return desired
         now = float(point_rect_distance(pts[:, 0], pts[:, 1], self.lf, self.lr, self.wh).min())
