@@ -1,0 +1,52 @@
+"""Paired time-to-goal: two planners on the episodes both of them finished, from the benchmark cells on disk.
+
+``mean_time_to_goal_s`` in a cell averages that planner's own successes, so a
+planner that also finishes the hard episodes looks slower than it is. This
+compares each body's DRL planner with DWA on the same episodes (the benchmark
+gives every planner identical start/goal pairs and people) and prints JSON.
+
+    .venv/bin/python benchmarks/cerebellum_paired.py [--a drl] [--b dwa] [--maps procedural-0-20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from cerebellum_table import OUT, ROBOTS  # noqa: E402
+
+
+def paired(a: str, b: str, robot: str, obstacles: str, maps: str) -> dict | None:
+    pa, pb = OUT / f"{a}_{robot}_{obstacles}_{maps}.json", OUT / f"{b}_{robot}_{obstacles}_{maps}.json"
+    if not (pa.is_file() and pb.is_file()):
+        return None
+    ra = {r["episode"]: r for r in json.loads(pa.read_text())["episode_results"]}
+    rb = {r["episode"]: r for r in json.loads(pb.read_text())["episode_results"]}
+    both = sorted(k for k in ra if k in rb and ra[k]["success"] and rb[k]["success"])
+    row: dict = {"robot": robot, "obstacles": obstacles, "maps": maps, "both_succeeded": len(both)}
+    if both:
+        for name, r in ((a, ra), (b, rb)):
+            row[f"{name}_time_s"] = round(statistics.mean(r[k]["time_s"] for k in both), 2)
+            row[f"{name}_path_m"] = round(statistics.mean(r[k]["path_length"] for k in both), 2)
+        row["time_ratio"] = round(row[f"{a}_time_s"] / row[f"{b}_time_s"], 3)
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--a", default="drl")
+    ap.add_argument("--b", default="dwa")
+    ap.add_argument("--maps", default="procedural-0-20", help="the maps tag of the cell files")
+    args = ap.parse_args()
+    rows = [r for robot in ROBOTS for obstacles in ("static", "dynamic")
+            if (r := paired(args.a, args.b, robot, obstacles, args.maps)) is not None]
+    print(json.dumps({"a": args.a, "b": args.b, "rows": rows}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
