@@ -4,6 +4,9 @@
 planner that also finishes the hard episodes looks slower than it is. This
 compares each body's DRL planner with DWA on the same episodes (the benchmark
 gives every planner identical start/goal pairs and people) and prints JSON.
+With the ``teacher`` cells on disk it also gives each planner's success on the
+episodes the privileged teacher finished (those known to be solvable by a
+forward-driving body of that shape).
 
     .venv/bin/python benchmarks/cerebellum_paired.py [--a drl] [--b dwa] [--maps procedural-0-20]
 """
@@ -34,6 +37,13 @@ def paired(a: str, b: str, robot: str, obstacles: str, maps: str) -> dict | None
             row[f"{name}_time_s"] = round(statistics.mean(r[k]["time_s"] for k in both), 2)
             row[f"{name}_path_m"] = round(statistics.mean(r[k]["path_length"] for k in both), 2)
         row["time_ratio"] = round(row[f"{a}_time_s"] / row[f"{b}_time_s"], 3)
+    pt = OUT / f"teacher_{robot}_{obstacles}_{maps}.json"
+    if pt.is_file():
+        solved = [r["episode"] for r in json.loads(pt.read_text())["episode_results"] if r["success"]]
+        row["teacher_solved"] = len(solved)
+        for name, r in ((a, ra), (b, rb)):
+            row[f"{name}_success_where_teacher_succeeded"] = (
+                round(sum(r[k]["success"] for k in solved if k in r) / len(solved), 3) if solved else None)
     return row
 
 

@@ -42,6 +42,16 @@ def test_same_episodes_for_every_planner(tmp_path):
     assert [e["geodesic"] for e in a["episode_results"]] == [e["geodesic"] for e in b["episode_results"]]
 
 
+def test_the_privileged_teacher_is_a_reference_on_the_same_episodes():
+    a = run_bench("straight", "go2", "procedural:3:5", 4, seed=2)
+    t = run_bench("teacher", "go2", "procedural:3:5", 4, seed=2)
+    assert [e["geodesic"] for e in a["episode_results"]] == [e["geodesic"] for e in t["episode_results"]]
+    assert t["planner"] == "teacher" and t["weights"] is None
+    # it reads the true map: no collision on static maps, and it reaches goals that straight-to-goal hits walls on
+    assert t["collision_rate"] == 0.0 and t["success_rate"] >= a["success_rate"]
+    assert t["success_rate"] >= 0.75
+
+
 @pytest.mark.skipif(not FLOORPLANS.is_dir(), reason="shared floor plans not present (outside CI)")
 def test_bench_on_a_real_floor_plan():
     grid = load_rosmap(FLOORPLANS / "17DRP5sb8fy.yaml")

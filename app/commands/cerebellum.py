@@ -59,7 +59,7 @@ def train_command(
 
 @app.command("bench")
 def bench_command(
-    planner: str = typer.Option("drl", "--planner", help="drl | dwa | straight"),
+    planner: str = typer.Option("drl", "--planner", help="drl | dwa | straight | teacher (privileged reference: reads the true map)"),
     robot: str = typer.Option("go2", "--robot", help="g1 | go2 | wheeled | LxW in metres, e.g. 0.9x0.6"),
     maps: str = typer.Option("procedural:0:20", "--maps", help="procedural:A:B (held-out seeds), house:A:B (simulator houses) or rosmap:PATH.yaml"),
     episodes: int = typer.Option(50, "--episodes", help="Episodes in total."),

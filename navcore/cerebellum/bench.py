@@ -9,6 +9,12 @@ seed), so planners are compared on identical start/goal pairs and people.
 ``step_latency_ms_*`` time ``planner.plan`` only (features + network or DWA
 rollouts, plus the DRL planner's safety filter when it is on), not the
 simulator's ray casting.
+
+``teacher`` is a reference, not a planner a robot can run: the privileged
+training teacher (:mod:`navcore.cerebellum.expert`), which reads the true map,
+the geodesic distance to the goal and the people's motion. What it fails is
+hard for any local planner with this body (e.g. a long body that cannot turn
+where the path bends in a narrow corridor: planners drive forward only).
 """
 
 from __future__ import annotations
@@ -103,8 +109,8 @@ def _body_array(b: Embodiment) -> np.ndarray:
 
 def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool = False,
               weights: Path | None = None, seed: int = 0, dwa: DWAConfig | None = None, shield: bool = True) -> dict:
-    if planner not in ("drl", "dwa", "straight"):
-        raise BenchError(f"unknown planner {planner!r}: use drl, dwa or straight")
+    if planner not in ("drl", "dwa", "straight", "teacher"):
+        raise BenchError(f"unknown planner {planner!r}: use drl, dwa, straight or teacher")
     body = parse_body(robot)
     grids = parse_maps(maps, body)
     shape = grids[0].shape
@@ -133,7 +139,13 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
 
     env = NavEnv(n, sampler, seed=seed, grid_shape=shape, res=grids[0].res, episode=EpisodeConfig(), noise=False)
     env.rng_for_reset = next_rng
-    planners = [make_planner(planner, body, weights, dwa, shield) for _ in range(n)]
+    teacher = None
+    if planner == "teacher":
+        from navcore.cerebellum.expert import ExpertConfig, GeodesicExpert
+        from navcore.cerebellum.features import action_to_velocity
+
+        teacher = GeodesicExpert(ExpertConfig(safety=0.04, speed_margin=0.1))  # the shipped run's teacher (card.json)
+    planners = [make_planner("straight" if teacher else planner, body, weights, dwa, shield) for _ in range(n)]
     try:
         env.reset()
     except RuntimeError:
@@ -145,7 +157,12 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
     t_start, steps = time.perf_counter(), 0
     desired = np.zeros((n, 2))
     while len(results) < episodes:
-        for i in range(n):
+        if teacher is not None:  # all robots at once, from the true map
+            t0 = time.perf_counter()
+            desired = action_to_velocity(teacher.act(env), env.world.limits)
+            latencies.append((time.perf_counter() - t0) / n)
+            desired[np.array(current) < 0] = 0.0
+        for i in range(n if teacher is None else 0):
             if current[i] < 0:
                 desired[i] = 0.0
                 continue
