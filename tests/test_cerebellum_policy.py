@@ -175,6 +175,32 @@ def test_shield_passes_safe_commands_and_brakes_before_a_wall():
     assert shield.interventions >= 2
 
 
+def test_the_habitat_disc_turns_in_place_where_its_bounding_square_could_not():
+    from navcore.cerebellum.dwa import DWA
+    from navcore.cerebellum.features import BodyLimits
+    from navcore.cerebellum.shield import SafetyShield
+
+    body = PRESETS["habitat"]  # a disc of radius 0.18 m in the simulator (habitat-lab's cylinder agent)
+    lim = BodyLimits.from_embodiment(body)
+    r = body.width / 2
+    # a post 0.225 m from the centre, 45 deg to the front right: clear of the disc and of the square's
+    # right face, but inside the circle the square's corners (0.255 m) sweep when it turns
+    post = 0.225 * np.array([[np.cos(-0.6), np.sin(-0.6)]])
+    turn = np.array([0.0, body.w_max])
+    square = SafetyShield(lim.dims, lim.limits, 0.1)
+    disc = SafetyShield(lim.dims, lim.limits, 0.1, disc=r)
+    assert disc.filter(post, turn, np.zeros(2))[1] == turn[1]  # the disc turns freely
+    assert square.filter(post, turn, np.zeros(2))[1] < turn[1]  # the square model would not let it
+    # a post inside the disc's radius still stops the disc from driving into it
+    ahead = np.array([[r + 0.05, 0.0]])
+    assert disc.filter(ahead, np.array([body.v_max, 0.0]), np.array([body.v_max, 0.0]))[0] < body.v_max
+    # DWA's footprint samples: on or inside the disc, reaching its edge
+    d = DWA(lim.dims, lim.limits, disc=r)
+    pts = d._body_samples()
+    assert np.hypot(pts[:, 0], pts[:, 1]).max() == pytest.approx(r) and np.all(np.hypot(pts[:, 0], pts[:, 1]) <= r + 1e-9)
+    assert DWAPlanner(body).dwa.disc == r and DWAPlanner(PRESETS["go2"]).dwa.disc is None
+
+
 def test_drl_recovery_turns_in_place_after_a_stall(weights):
     body = PRESETS["go2"]
     p = DRLPlanner(body, weights[2])

@@ -50,8 +50,10 @@ class DWAConfig:
 class DWA:
     """Vectorised DWA for one rectangular body. ``plan`` returns the next (v, w)."""
 
-    def __init__(self, dims: np.ndarray, limits: np.ndarray, cfg: DWAConfig = DWAConfig(), dt: float = DT):
+    def __init__(self, dims: np.ndarray, limits: np.ndarray, cfg: DWAConfig = DWAConfig(), dt: float = DT,
+                 disc: float | None = None):
         self.lf, self.lr, self.wh = (float(x) for x in dims)
+        self.disc = disc  # a disc body of this radius (the habitat body) instead of the rectangle
         self.limits = np.asarray(limits, dtype=np.float64)
         self.cfg, self.dt = cfg, dt
         v_max, w_max = self.limits[0], self.limits[1]
@@ -87,7 +89,13 @@ class DWA:
         nx, ny = max(2, int(np.ceil(length / step)) + 1), max(2, int(np.ceil(width / step)) + 1)
         xs, ys = np.linspace(-self.lr, self.lf, nx), np.linspace(-self.wh, self.wh, ny)
         gx, gy = np.meshgrid(xs, ys, indexing="ij")
-        return np.stack([gx.ravel(), gy.ravel()], 1)
+        pts = np.stack([gx.ravel(), gy.ravel()], 1)
+        if self.disc is not None:
+            r = self.disc
+            ang = np.linspace(0.0, 2 * np.pi, max(16, int(np.ceil(2 * np.pi * r / step))), endpoint=False)
+            inner = pts[np.hypot(pts[:, 0], pts[:, 1]) <= r]
+            pts = np.vstack([inner, np.stack([r * np.cos(ang), r * np.sin(ang)], 1)])
+        return pts
 
     def clearance(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
         """(S, T) approximate distance from the body at each rollout pose to the nearest point.

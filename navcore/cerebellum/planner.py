@@ -31,13 +31,19 @@ class PlannerConfig:
     dt: float = DT  # s, the navigator's 10 Hz control period (the policy was trained at it)
     goal_tolerance: float = 0.3  # m; within this of the target the planner brakes (training's arrival radius)
     # DRL stall recovery (with the shield): moved < stall_distance and turned < stall_turn over the last
-    # stall_s short of the target -> turn in place for recovery_s at recovery_w x w_max, first toward the
-    # target's side (the other way if the shield blocks it), then the policy again
+    # stall_s short of the target -> pick the open heading nearest the target's bearing (the scan's free
+    # run along the body's corridor, >= escape_free m), turn in place toward it for at most recovery_s at
+    # recovery_w x w_max, then drive it for creep_s at creep_v x v_max; all through the shield. With no
+    # open heading: turn toward the target's side (the other way if the shield blocks it). Then the policy.
     stall_s: float = 2.0
     stall_distance: float = 0.1  # m
     stall_turn: float = 0.35  # rad
     recovery_s: float = 2.0
     recovery_w: float = 0.7  # share of w_max
+    creep_s: float = 1.0
+    creep_v: float = 0.3  # share of v_max
+    escape_free: float = 0.4  # m of free run ahead that makes a heading open
+    escape_bias: float = 0.5  # m of free run traded per rad away from the target's bearing
 
 
 class _Base:
@@ -45,6 +51,9 @@ class _Base:
         self.embodiment, self.cfg = embodiment, cfg
         self.body = BodyLimits.from_embodiment(embodiment)
         self.dims, self.limits = self.body.dims, self.body.limits
+        # the habitat body is a disc (habitat-lab's cylinder agent, and the simulator's footprint): the
+        # safety filter and DWA test the disc; the policy still sees its bounding square (trained on rectangles)
+        self.disc = embodiment.width / 2 if embodiment.kind == "habitat" else None
         self._last = np.zeros(2)
 
     def reset(self) -> None:
@@ -85,17 +94,20 @@ class DRLPlanner(_Base):
         if not path.is_file():
             raise FileNotFoundError(f"no cerebellum weights at {path}; train with `fsunav cerebellum train`")
         self.policy = NumpyPolicy(path)
-        self.shield = SafetyShield(self.dims, self.limits, cfg.dt) if shield else None
+        self.shield = SafetyShield(self.dims, self.limits, cfg.dt, disc=self.disc) if shield else None
         self.recover = shield  # the recovery turn comes with the shield (it is what keeps the turn safe)
         self.recoveries = 0
         self._poses: list[tuple[float, float, float]] = []
         self._recovery_left = 0
         self._recovery_sign = 1.0
+        self._escape_yaw: float | None = None  # world heading the recovery turns to, then drives
+        self._creep_left = 0
 
     def reset(self) -> None:
         super().reset()
         self._poses.clear()
         self._recovery_left = 0
+        self._creep_left = 0
 
     def _stalled(self, observation: Observation) -> bool:
         p = observation.pose
@@ -111,29 +123,71 @@ class DRLPlanner(_Base):
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)
         if dist < self.cfg.goal_tolerance:
-            self._recovery_left = 0
+            self._recovery_left = self._creep_left = 0
             return self._stop(vel)
         stalled = self._stalled(observation) if self.recover else False
-        if stalled and self._recovery_left == 0:
+        yaw = observation.pose.yaw
+        if stalled and self._recovery_left == 0 and self._creep_left == 0:
             self._recovery_left = int(round(self.cfg.recovery_s / self.cfg.dt))
             bearing = math.atan2(goal[1], goal[0])
-            self._recovery_sign = 1.0 if bearing >= 0 else -1.0
+            heading = self.open_heading(observation.points, bearing)
+            self._escape_yaw = None if heading is None else yaw + heading
+            rel = bearing if heading is None else heading
+            self._recovery_sign = 1.0 if rel >= 0 else -1.0
             self.recoveries += 1
             self._poses.clear()
         if self._recovery_left > 0:
             self._recovery_left -= 1
-            desired = np.array([0.0, self._recovery_sign * self.cfg.recovery_w * self.limits[1]])
+            w = self.cfg.recovery_w * self.limits[1]
+            if self._escape_yaw is not None:
+                err = math.remainder(self._escape_yaw - yaw, 2 * math.pi)
+                if abs(err) < math.radians(10):  # facing the open heading: drive it
+                    self._recovery_left = 0
+                    self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt))
+                else:
+                    self._recovery_sign = 1.0 if err > 0 else -1.0
+                    w = min(w, abs(err) / self.cfg.dt * 0.5)  # slow down onto the heading
+            if self._recovery_left > 0:
+                desired = np.array([0.0, self._recovery_sign * w])
+                if self.shield is not None:
+                    safe = self.shield.filter(observation.points, desired, vel)
+                    if safe[1] == 0.0:  # this way round is blocked: the other way
+                        self._recovery_sign = -self._recovery_sign
+                        safe = self.shield.filter(observation.points, -desired, vel)
+                    desired = safe
+                return self._finish(desired, vel)
+        if self._creep_left > 0:
+            self._creep_left -= 1
+            desired = np.array([self.cfg.creep_v * self.limits[0], 0.0])
             if self.shield is not None:
-                safe = self.shield.filter(observation.points, desired, vel)
-                if safe[1] == 0.0:  # this way round is blocked: the other way
-                    self._recovery_sign = -self._recovery_sign
-                    safe = self.shield.filter(observation.points, -desired, vel)
-                desired = safe
-            return self._finish(desired, vel)
+                desired = self.shield.filter(observation.points, desired, vel)
+            if desired[0] > 0.0:
+                return self._finish(desired, vel)
+            self._creep_left = 0  # blocked after all: back to the policy
         desired = self.command(observation.points, goal, vel)
         if self.shield is not None:
             desired = self.shield.filter(observation.points, desired, vel)
         return self._finish(desired, vel)
+
+    def open_heading(self, points: np.ndarray | None, bearing: float) -> float | None:
+        """Robot-frame heading (rad) of the best open way out: free run along the body's corridor, capped at
+        1.5 m, minus ``escape_bias`` per rad away from ``bearing``; None if no heading has ``escape_free``."""
+        if points is None or len(points) == 0:
+            return bearing
+        pts = np.asarray(points, dtype=np.float64)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        psi = np.radians(np.arange(-180.0, 180.0, 15.0))
+        c, s = np.cos(psi)[:, None], np.sin(psi)[:, None]
+        x = c * pts[None, :, 0] + s * pts[None, :, 1]
+        y = -s * pts[None, :, 0] + c * pts[None, :, 1]
+        half = (self.disc if self.disc is not None else self.dims[2]) + 0.02
+        front = self.disc if self.disc is not None else self.dims[0]
+        ahead = np.where((np.abs(y) < half) & (x > 0.0), x, np.inf).min(axis=1) - front
+        free = np.minimum(ahead, 1.5)
+        off = np.abs(np.remainder(psi - bearing + np.pi, 2 * np.pi) - np.pi)
+        score = np.where(free >= self.cfg.escape_free, free - self.cfg.escape_bias * off, -np.inf)
+        k = int(np.argmax(score))
+        return float(psi[k]) if np.isfinite(score[k]) else None
 
     def command(self, points: np.ndarray | None, goal: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Robot-frame points and goal, current (v, w) -> the policy's desired (v, w) (before the shield and
@@ -149,7 +203,7 @@ class DWAPlanner(_Base):
 
     def __init__(self, embodiment: Embodiment, dwa: DWAConfig = DWAConfig(), cfg: PlannerConfig = PlannerConfig()):
         super().__init__(embodiment, cfg)
-        self.dwa = DWA(self.dims, self.limits, dwa, cfg.dt)
+        self.dwa = DWA(self.dims, self.limits, dwa, cfg.dt, disc=self.disc)
 
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)

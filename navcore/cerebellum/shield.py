@@ -38,8 +38,14 @@ class ShieldConfig:
 
 
 class SafetyShield:
-    def __init__(self, dims: np.ndarray, limits: np.ndarray, dt: float, cfg: ShieldConfig = ShieldConfig()):
+    """``disc``: the body is a disc of this radius instead of the rectangle (the ``habitat`` body, whose
+    simulated and habitat-lab footprint is a cylinder: a square model's corners would forbid turns in
+    place that the disc makes freely)."""
+
+    def __init__(self, dims: np.ndarray, limits: np.ndarray, dt: float, cfg: ShieldConfig = ShieldConfig(),
+                 disc: float | None = None):
         self.lf, self.lr, self.wh = (float(x) for x in dims)
+        self.disc = disc
         self.limits = np.asarray(limits, dtype=np.float64)
         self.dt, self.cfg = dt, cfg
         # points farther than the body's extent + its braking distance from v_max + ``reach`` cannot matter
@@ -65,7 +71,12 @@ class SafetyShield:
         dx, dy = pts[None, None, :, 0] - x[..., None], pts[None, None, :, 1] - y[..., None]
         c, s = np.cos(th)[..., None], np.sin(th)[..., None]
         px, py = c * dx + s * dy, -s * dx + c * dy
-        return point_rect_distance(px, py, self.lf, self.lr, self.wh).min(axis=(1, 2))
+        return self._distance(px, py).min(axis=(1, 2))
+
+    def _distance(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        if self.disc is not None:
+            return np.hypot(px, py) - self.disc
+        return point_rect_distance(px, py, self.lf, self.lr, self.wh)
 
     def filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Desired (v, w) -> the fastest candidate whose braking rollout keeps the margin."""
@@ -77,7 +88,7 @@ class SafetyShield:
         pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < self.reach]
         if len(pts) == 0:
             return desired
-        now = float(point_rect_distance(pts[:, 0], pts[:, 1], self.lf, self.lr, self.wh).min())
+        now = float(self._distance(pts[:, 0], pts[:, 1]).min())
         need = min(self.cfg.margin, now - 1e-3)  # already inside the margin: just do not get closer
         vel = np.asarray(vel, dtype=np.float64)
         if self._clearance(pts, desired[None, :], vel)[0] > need:  # the common case: one rollout
