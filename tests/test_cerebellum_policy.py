@@ -213,3 +213,59 @@ def test_drl_recovery_turns_in_place_after_a_stall(weights):
     raw = DRLPlanner(body, weights[2], shield=False)
     raw.command = lambda points, goal, vel: np.zeros(2)
     assert all(raw.plan(obs, (3.5, 2.0)).w == 0.0 for _ in range(25)) and raw.recoveries == 0
+
+
+def _dead_end(ahead: float = 0.3, width: float = 1.0, step: float = 0.02) -> np.ndarray:
+    """Robot-frame points of a dead end: walls left, right and ahead; open behind and toward +y at the back."""
+    xs = np.arange(-0.2, ahead + 1e-9, step)
+    left = np.stack([xs, np.full_like(xs, width / 2)], 1)
+    right = np.stack([xs, np.full_like(xs, -width / 2)], 1)
+    ys = np.arange(-width / 2, width / 2 + 1e-9, step)
+    front = np.stack([np.full_like(ys, ahead), ys], 1)
+    return np.vstack([left, right, front])
+
+
+def test_open_heading_prefers_the_way_out_nearest_the_target():
+    body = PRESETS["g1"]
+    d = DRLPlanner.open_heading
+    pts = _dead_end()
+    # the target is ahead, beyond the wall: the only open way is back out of the dead end
+    h = d(_AsPlanner(body), pts, 0.0)
+    assert h is not None and abs(h) > 2.0  # backward (the walls end just behind the robot)
+    # nothing around: the target's own bearing
+    assert d(_AsPlanner(body), np.zeros((0, 2)), 0.7) == 0.7
+    # boxed in on every side: no open heading
+    ring = 0.35 * np.stack([np.cos(np.linspace(0, 2 * np.pi, 90)), np.sin(np.linspace(0, 2 * np.pi, 90))], 1)
+    assert d(_AsPlanner(body), ring, 0.0) is None
+    # a wall farther ahead leaves the way on open: it wins over backing out
+    assert d(_AsPlanner(body), _dead_end(ahead=1.0), 0.0) == 0.0
+
+
+class _AsPlanner:
+    """The attributes DRLPlanner.open_heading reads, without loading weights."""
+
+    def __init__(self, body):
+        from navcore.cerebellum.features import BodyLimits
+        from navcore.cerebellum.planner import PlannerConfig
+
+        lim = BodyLimits.from_embodiment(body)
+        self.dims, self.limits, self.cfg, self.disc = lim.dims, lim.limits, PlannerConfig(), None
+
+
+def test_drl_recovery_turns_to_the_open_heading_then_drives_out(weights):
+    body = PRESETS["g1"]
+    p = DRLPlanner(body, weights[2])
+    p.command = lambda points, goal, vel: np.zeros(2)  # a policy that parks in the dead end
+    pts = _dead_end()
+    obs = _obs(pts, pose=Pose2D(0.0, 0.0, 0.0))
+    cmds = [p.plan(obs, (3.0, 0.0)) for _ in range(21)]
+    assert p.recoveries == 1 and p._escape_yaw is not None
+    assert abs(math.remainder(p._escape_yaw, 2 * math.pi)) > 2.0  # back out of the dead end
+    assert cmds[-1].v == 0.0 and cmds[-1].w != 0.0  # turning in place toward it
+    # once it faces the way out (the scan turns with the robot), it drives it
+    c, s = math.cos(p._escape_yaw), math.sin(p._escape_yaw)
+    turned = pts @ np.array([[c, -s], [s, c]])  # the same walls seen from the escape heading
+    obs2 = _obs(turned, pose=Pose2D(0.0, 0.0, p._escape_yaw))
+    out = [p.plan(obs2, (3.0, 0.0)) for _ in range(5)]
+    assert p._creep_left > 0 and all(o.v > 0.0 for o in out[1:])
+    assert max(o.v for o in out) <= p.cfg.creep_v * body.v_max + 1e-9
