@@ -134,7 +134,7 @@ def test_single_stage_commits_on_detection_without_verification():
     assert vlm.count("verify_scene") == 0 and vlm.count("verify_instance") == 0
 
 
-def test_far_commit_is_reverified_from_closer_and_a_no_drops_it():
+def _far_commit_then_no_from_closer():
     robot, obs = _scene(near=False)
     red = _box_of(robot, RED)
     vlm = ScriptedVLM(detections=deque([[Detection(red, "chair", 0.9)]]), scene=deque(["yes"]),
@@ -155,7 +155,38 @@ def test_far_commit_is_reverified_from_closer_and_a_no_drops_it():
     assert rule.wants_round(1)
     rule.apply(run_round(vlm, rule.make_request(obs2, 1)), 1)
     assert rule.committed is None and rule.mode == "explore"
-    assert node.state == "rejected"
+    # one "no" against one "yes" is a dispute, not a rejection: the node stays a candidate ...
+    assert node.state == "candidate"
+    reasons = [e.payload.reason for e in rule.outbox if isinstance(e.payload, TargetData)]
+    assert any("disputed" in r for r in reasons)
+    return rule, robot, vlm, node
+
+
+def test_far_commit_is_reverified_from_closer_and_a_no_drops_it():
+    _far_commit_then_no_from_closer()
+
+
+@pytest.mark.parametrize("third", ["no", "yes"])
+def test_a_disputed_node_is_decided_by_the_next_stage2_answer(third):
+    rule, robot, vlm, node = _far_commit_then_no_from_closer()
+    obs = robot.observe()
+    # ... and is asked again on the next round that sees it (it is not skipped like a rejected node)
+    vlm.detections.append([Detection(_box_of(robot, RED), "chair", 0.9)])
+    vlm.scene.append("yes")
+    vlm.instance.append(third)
+    step = 10
+    assert rule.wants_round(step)
+    rule.apply(run_round(vlm, rule.make_request(obs, step)), step)
+    if third == "no":  # two good-view "no" against one "yes": rejected for the rest of the episode
+        assert node.state == "rejected" and rule.committed is None
+        vlm.detections.append([Detection(_box_of(robot, RED), "chair", 0.9)])
+        vlm.scene.append("yes")
+        n_calls = len(vlm.log)
+        rule.apply(run_round(vlm, rule.make_request(obs, step + 5)), step + 5)
+        assert all(name != "verify_instance" for name, *_ in vlm.log[n_calls:])
+    else:  # two "yes" against one "no": the goal again, from a good view (no further re-verification)
+        assert rule.committed is node and node.state == "verified"
+        assert not rule.records[node.node_id].needs_reverify
 
 
 def test_vlm_failure_is_an_event_and_exploration_goes_on():

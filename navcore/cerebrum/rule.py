@@ -7,7 +7,11 @@ after a round whose target was absent (no candidate, or stage 1 said no) the
 next round waits ``t_long`` steps; after an instance mismatch (stage 2 said
 no) ``t_short`` steps; after a match none. A committed node seen only from far
 or small is verified again (stage 2) once the robot is within
-``reverify_distance``; a "no" then drops it.
+``reverify_distance``; a "no" then drops it. A node is rejected (skipped
+from then on) when its stage-2 "no" answers from good views outnumber its
+"yes" answers; a "no" that only ties an earlier "yes" leaves it a candidate,
+and the next stage-2 answer on it decides (a simulated or real VLM errs both
+ways, and one false "no" must not hide the target for the rest of the episode).
 
 Recovery: a goal, waypoint or frontier the planner cannot reach, or toward
 which the robot makes no progress for ``approach_stuck_steps``, is dropped and
@@ -63,6 +67,7 @@ class NodeRecord:
     """Rule-layer bookkeeping of a node beyond its public state."""
 
     stage2_no: int = 0
+    stage2_yes: int = 0
     poor_no: bool = False
     needs_reverify: bool = False
     reverify_tries: int = 0
@@ -223,12 +228,16 @@ class RuleLayer(TargetSelection):
                 rec = self.records.setdefault(node.node_id, NodeRecord())
                 lf = res.lifted[ans.det_index]  # type: ignore[index]
                 good = lf is not None and is_good_view(lf, res.request)
-                if ans.verdict.is_no:
+                if ans.verdict.is_yes:
+                    rec.stage2_yes += 1
+                elif ans.verdict.is_no:
                     rec.stage2_no += 1
-                    if good or rec.poor_no or res.request.reverify is not None:
-                        node.state = "rejected"
-                    else:
+                    if not (good or rec.poor_no or res.request.reverify is not None):
                         rec.poor_no = True
+                    elif rec.stage2_no > rec.stage2_yes:
+                        node.state = "rejected"
+                    else:  # a "no" against as many earlier yeses: disputed, the next stage-2 answer decides
+                        node.state = "candidate"
 
         outcome = res.outcome
         committed_node = det_nodes.get(res.committed) if res.committed is not None else None
@@ -245,8 +254,11 @@ class RuleLayer(TargetSelection):
                 rec.needs_reverify = False
                 self._set_cooldown("none", 0, step, f"{node.node_id} confirmed again from closer")
             elif outcome == "mismatch":
-                node.state = "rejected"
-                self._drop_goal(step, f"{node.node_id} failed re-verification from closer")
+                if node.state == "rejected":
+                    self._drop_goal(step, f"{node.node_id} failed re-verification from closer")
+                else:
+                    self._drop_goal(step, f"{node.node_id} disputed: stage 2 said no from closer after {rec.stage2_yes} yes; "
+                                          "the next verification decides")
                 self._set_cooldown("short", self.rc.t_short, step, "instance mismatch on re-verification")
             else:
                 self._set_cooldown("long", self.rc.t_long, step, "VLM failed during re-verification")
