@@ -57,6 +57,7 @@ class FrontierItem(BaseModel):
     utility: float
     size: int  # cells
     distance: float | None = None  # geodesic, m
+    coverage: bool = False  # mapped floor the detector never looked at, not unknown space
 
 
 class FrontiersData(BaseModel):

@@ -123,3 +123,58 @@ def test_geodesic_distance_goes_around_a_wall():
     via_gap = math.hypot(1.0, 1.5) + math.hypot(1.0, 1.5)  # to the gap's edge and down again
     assert d > straight + 0.5
     assert d == pytest.approx(via_gap, abs=0.6)
+
+
+def test_a_detector_frame_marks_what_it_saw_within_look_range_as_looked():
+    world = room_world(8.0)
+    m, _ = _map_of(world, Pose2D(1.0, 4.0, 0.0), stride=2)
+    assert not m.looked.any()  # depth alone looks at nothing
+    xs, ys = m.frame_cells(3.0)
+    assert len(xs) > 0 and np.all(np.hypot(xs - 1.0, ys - 4.0) <= 3.3)
+    m.mark_looked(xs, ys)
+    assert m.looked[m.world_to_cell(2.5, 4.0)[::-1]]  # 1.5 m ahead: looked at
+    assert m.state_at(5.5, 4.0) == FREE and not m.looked[m.world_to_cell(5.5, 4.0)[::-1]]  # 4.5 m: mapped only
+    unl = m.unlooked_free()
+    assert unl[m.world_to_cell(5.5, 4.0)[::-1]] and not unl[m.world_to_cell(2.5, 4.0)[::-1]]
+    assert not (unl & (m.grid != FREE)).any()
+
+
+def test_frame_cells_survive_no_growth_and_points_marked_after_growth_land_in_place():
+    world = room_world(12.0)
+    obs = BoxRobot(world, Pose2D(1.0, 6.0, 0.0)).observe()
+    m = BEVMap(replace(MapConfig(pixel_stride=2), initial_extent=2.0), (1.0, 6.0))
+    m.update(obs)
+    xs, ys = m.frame_cells(3.0)  # world points: a round that finishes after the map grew still marks them
+    m.ensure_contains(-20.0, -20.0, 1.0, 6.0)  # the grid grows on the left and bottom
+    assert m.frame_cells(3.0)[0].size == 0  # the stale frame is dropped, not misplaced
+    m.mark_looked(xs, ys)
+    assert m.looked[m.world_to_cell(3.0, 6.0)[::-1]]
+    assert not m.looked[m.world_to_cell(-5.0, 6.0)[::-1]]
+
+
+def test_coverage_frontiers_lead_to_known_area_the_detector_never_looked_at():
+    m = _handmade()
+    X, _ = np.meshgrid(*m.cell_to_world(np.arange(m.shape[1]), np.arange(m.shape[0])))
+    m.grid[(m.grid == UNKNOWN) & (X > 5.0) & (X < 10.0)] = FREE  # the right room is mapped too
+    m.grid[(X >= 9.95) & (X <= 10.1)] = OCCUPIED
+    pose = Pose2D(1.0, 3.0, 0.0)
+    grid = traversable_grid(m, 0.1, 0.22, keep_clear=(pose.x, pose.y))
+    src = np.zeros(grid.free.shape, bool)
+    cx, cy = grid.to_cell(pose.x, pose.y)
+    src[cy, cx] = True
+    field = distance_field(grid, src)
+    cfg = FrontierConfig()
+    m.looked[:] = (X < 5.0)  # the detector looked at the left room only
+    m.mark_visited(Pose2D(4.7, 3.0, 0.0), radius=1.0)  # and the robot drove up to the door
+    fr = extract_frontiers(m, grid, field, cfg, coverage=True)
+    assert fr and all(f.coverage for f in fr)
+    best = fr[0]
+    assert 4.6 <= best.x <= 5.1 and 2.5 <= best.y <= 3.5  # at the door, visited or not
+    assert best.info_m2 >= cfg.coverage_min_m2
+    assert best.utility == pytest.approx(best.info_m2 / (best.distance + cfg.eps), rel=1e-6)
+    m.looked[:] = True  # everything looked at: no coverage frontier
+    assert extract_frontiers(m, grid, field, cfg, coverage=True) == []
+    _, Y = np.meshgrid(*m.cell_to_world(np.arange(m.shape[1]), np.arange(m.shape[0])))
+    m.looked[:] = ~((np.abs(X - 7.5) < 0.2) & (np.abs(Y - 3.0) < 0.2))  # one 0.4 m patch unlooked: noise
+    assert extract_frontiers(m, grid, field, cfg, coverage=True) == []
+    assert extract_frontiers(m, grid, field, replace(cfg, coverage_min_m2=0.1), coverage=True)

@@ -280,3 +280,47 @@ def test_an_exploration_target_is_given_up_when_the_robot_stays_put():
     for step in range(n + 2, 3 * n):
         rule.report_progress(step, obs.pose, "ok", None)
     assert len(rule.spatial.frontier_blacklist) == 1
+
+
+def test_a_round_marks_its_frame_looked_only_when_detect_answered():
+    robot, obs = _scene()
+    rule = _rule(obs)
+    bev = rule.spatial.bev
+    ok = ScriptedVLM()
+    rule.apply(run_round(ok, rule.make_request(obs, 0)), 0)
+    looked = bev.looked.copy()
+    assert looked[bev.world_to_cell(2.0, 3.1)[::-1]]  # 1 m ahead, in view
+    assert not looked[bev.world_to_cell(0.3, 3.1)[::-1]]  # behind the camera
+
+    class DownVLM(ScriptedVLM):
+        def detect(self, image, profile):
+            dets, call = super().detect(image, profile)
+            return [], replace(call, error="connection refused")
+
+    rule2 = _rule(obs)
+    rule2.apply(run_round(DownVLM(), rule2.make_request(obs, 0)), 0)
+    assert not rule2.spatial.bev.looked.any()
+
+
+def test_with_no_frontier_left_the_robot_goes_to_look_at_what_it_only_mapped():
+    robot, obs = _scene()
+    rule = _rule(obs)
+    bev = rule.spatial.bev
+    # a closed 4 x 2 m room, all mapped; the detector looked at its left half only
+    bev.grid[:] = 2
+    X, Y = np.meshgrid(*bev.cell_to_world(np.arange(bev.shape[1]), np.arange(bev.shape[0])))
+    room = (X > 0.5) & (X < 4.5) & (Y > 2.1) & (Y < 4.1)
+    bev.grid[room] = 1
+    bev.looked[:] = room & (X < 2.0)
+    bev.version += 1
+    t = rule.choose_target(0)
+    assert t.source == "frontier" and "never looked at" in t.reason
+    assert 1.5 <= t.x <= 2.2
+    bev.looked[:] = True  # now it has looked everywhere: exhausted after the usual turn in place
+    for step in range(1, 40):
+        rule._last_frontier_step = -10**9
+        rule.choose_target(step)
+        if rule.mode == "done":
+            break
+    assert rule.mode == "done" and rule.end_reason == "exploration_exhausted"
+

@@ -15,6 +15,12 @@ is UNKNOWN (0), FREE (1) or OCCUPIED (2), decided from hit counts:
 
 A cell is occupied once it has an obstacle hit, unless free hits outnumber
 its obstacle hits ``occupied_to_free_hits`` to one (depth noise at edges).
+
+Besides free / occupied / unknown, the map keeps ``looked``: the cells that
+were within ``look_range`` of the camera in a frame the detector was run on.
+Depth is integrated every step, but detection only in VLM rounds, which the
+cooldown spaces out; the difference (floor mapped but never looked at) is where a
+target can still hide once the geometric frontiers are gone.
 """
 
 from __future__ import annotations
@@ -44,6 +50,8 @@ class BEVMap:
         self.occ_hits = np.zeros((n, n), np.int32)
         self.free_hits = np.zeros((n, n), np.int32)
         self.visited = np.zeros((n, n), bool)
+        self.looked = np.zeros((n, n), bool)  # seen within look range in a frame the detector ran on
+        self._last_frame: tuple[np.ndarray, tuple[float, float]] | None = None  # flat cells, camera xy
         self.version = 0  # bumped on every change; caches key on it
         self._ray_cache: dict[tuple, np.ndarray] = {}
 
@@ -89,6 +97,8 @@ class BEVMap:
         self.occ_hits = np.pad(self.occ_hits, widths)
         self.free_hits = np.pad(self.free_hits, widths)
         self.visited = np.pad(self.visited, widths)
+        self.looked = np.pad(self.looked, widths)
+        self._last_frame = None  # its flat indices belong to the old shape
         self.origin_x -= pad_l * self.res
         self.origin_y -= pad_b * self.res
         self.version += 1
@@ -149,6 +159,7 @@ class BEVMap:
         self.occ_hits.ravel()[occ_idx] += 1
         touched = np.union1d(free_idx, occ_idx)
         self._decide(touched)
+        self._last_frame = (touched, (float(cam_w[0]), float(cam_w[1])))
         self.mark_visited(obs.pose, visited_radius)
         self.version += 1
 
@@ -170,6 +181,32 @@ class BEVMap:
         r = max(1, int(radius / self.res))
         if self.in_bounds(ix, iy):
             cv2.circle(self.visited.view(np.uint8), (int(ix), int(iy)), r, 1, -1)
+
+    def frame_cells(self, look_range: float) -> tuple[np.ndarray, np.ndarray]:
+        """World (x, y) centres of the cells the last :meth:`update` saw within ``look_range`` m of the camera.
+
+        World coordinates, so that a VLM round that finishes after the grid
+        grew can still mark what its frame covered (:meth:`mark_looked`).
+        """
+        if self._last_frame is None:
+            return np.zeros(0), np.zeros(0)
+        flat, (cx, cy) = self._last_frame
+        iy, ix = np.divmod(flat, self.shape[1])
+        x, y = self.cell_to_world(ix, iy)
+        keep = np.hypot(x - cx, y - cy) <= look_range
+        return x[keep], y[keep]
+
+    def mark_looked(self, xs: np.ndarray, ys: np.ndarray) -> None:
+        """The detector ran on a frame that covered these world points (from :meth:`frame_cells`)."""
+        if len(xs) == 0:
+            return
+        ix, iy = self.world_to_cell(xs, ys)
+        ok = self.in_bounds(ix, iy)
+        self.looked[iy[ok], ix[ok]] = True  # no version bump: traversability did not change
+
+    def unlooked_free(self) -> np.ndarray:
+        """Free cells mapped from depth but never looked at by the detector."""
+        return (self.grid == FREE) & ~self.looked
 
     def mark_obstacle(self, x: float, y: float) -> None:
         """A bump: one obstacle hit in the cell at (x, y).

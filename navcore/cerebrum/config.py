@@ -40,6 +40,13 @@ class FrontierConfig:
     fmm_cell: float = 0.05  # m; FMM on the map's own cells, cropped to the known area (bench_cerebrum.py)
     unreachable_after: int = 5  # consecutive planning failures before a target is dropped
     exhausted_after: int = 12  # steps with no frontier (a full turn in place) before giving up
+    # Coverage frontiers (docs/cerebrum.md): once no geometric frontier is left, looked-at free cells
+    # bordering mapped floor the detector never looked at. Depth maps every step, detection runs only in
+    # VLM rounds; without these, the cooldown ends episodes as exhausted next to unseen targets.
+    coverage: bool = True
+    look_range: float = 3.0  # m from the camera a detector frame counts as looked at: a 0.5 m object spans
+    #                          ~65 px (1.4 % of a 640x480 image) at 3 m, near the simulated detector's 2 % full-recall size
+    coverage_min_m2: float = 1.0  # unlooked area within info_radius below which a coverage frontier is noise
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ class Frontier:
     info_m2: float
     distance: float  # geodesic from the robot, m (inf if unreachable)
     utility: float
+    coverage: bool = False  # a coverage frontier (mapped floor the detector never looked at), not unknown space
 
 
 @dataclass
@@ -169,16 +170,28 @@ def extract_frontiers(
     cfg: FrontierConfig,
     use_utility: bool = True,
     blacklist: list[tuple[float, float]] | None = None,
+    coverage: bool = False,
 ) -> list[Frontier]:
     """Frontier segments of ``bev`` scored against a distance field from the robot, best first.
 
     ``use_utility=False`` scores by 1 / (D + eps) alone (nearest frontier, the
     classic baseline). Unreachable and blacklisted frontiers are dropped.
+
+    ``coverage=True`` gives the coverage frontiers instead: free cells the
+    detector has looked at (``bev.looked``) bordering free cells it never
+    looked at, with I(f) the unlooked free area within ``info_radius``
+    (at least ``coverage_min_m2``) and no M_vis (the robot has often driven
+    past them facing the other way).
     """
     iy0, iy1, ix0, ix1 = bev.known_bbox(margin_cells=2)
     g = bev.grid[iy0:iy1, ix0:ix1]
-    free = (g == FREE).astype(np.uint8)
-    unknown = (g == UNKNOWN).astype(np.uint8)
+    if coverage:
+        looked = bev.looked[iy0:iy1, ix0:ix1]
+        free = ((g == FREE) & looked).astype(np.uint8)
+        unknown = ((g == FREE) & ~looked).astype(np.uint8)  # floor only: walls seen edge-on are no area
+    else:
+        free = (g == FREE).astype(np.uint8)
+        unknown = (g == UNKNOWN).astype(np.uint8)
     cross = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], np.uint8)
     frontier = free & cv2.dilate(unknown, cross)
     n, labels, stats, cents = cv2.connectedComponentsWithStats(frontier, connectivity=8)
@@ -187,7 +200,7 @@ def extract_frontiers(
     # unknown area around each cell: a box filter stands in for the view's footprint
     # (outside the known box everything is unknown: pad with ones, not zeros)
     half = int(cfg.info_radius / bev.res)
-    padded = np.pad(unknown.astype(np.float32), half, constant_values=1.0)
+    padded = np.pad(unknown.astype(np.float32), half, constant_values=0.0 if coverage else 1.0)
     info = cv2.boxFilter(padded, -1, (2 * half + 1, 2 * half + 1), normalize=False,
                          borderType=cv2.BORDER_CONSTANT)[half:-half or None, half:-half or None]
     ys, xs = np.nonzero(labels)
@@ -222,13 +235,15 @@ def extract_frontiers(
         if not math.isfinite(dist):
             continue
         info_m2 = float(info[fy - iy0, fx - ix0]) * bev.res * bev.res
-        m_vis = 0.0 if bev.visited[fy, fx] else 1.0
+        if coverage and info_m2 < cfg.coverage_min_m2:
+            continue
+        m_vis = 0.0 if bev.visited[fy, fx] and not coverage else 1.0
         if use_utility:
             utility = info_m2 / (dist + cfg.eps) * m_vis
         else:
             utility = 1.0 / (dist + cfg.eps)
         if utility <= 0:
             continue
-        out.append(Frontier(wx, wy, size, info_m2, dist, utility))
+        out.append(Frontier(wx, wy, size, info_m2, dist, utility, coverage))
     out.sort(key=lambda f: -f.utility)
     return out

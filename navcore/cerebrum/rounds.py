@@ -70,6 +70,8 @@ class RoundRequest:
     good_view_distance: float = 2.5
     good_view_area: float = 0.004
     merge_radius: float = 0.6
+    # world (x, y) of the map cells this frame covered within look range: marked "looked" once detect answered
+    looked: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dataclass

@@ -107,6 +107,7 @@ class RuleLayer(TargetSelection):
         self.records: dict[str, NodeRecord] = {}
         self.waypoint: Waypoint | None = None
         self.frontier_target: tuple[float, float] | None = None
+        self._frontier_is_coverage = False  # the current frontier target is a coverage frontier
         self.outbox: list[Emission] = []
         self.target: Target | None = None
         self._last_frontier_step = -10**9
@@ -163,6 +164,7 @@ class RuleLayer(TargetSelection):
             max_candidates=self.rc.max_candidates, min_box_area_px=self.rc.min_box_area_px,
             good_view_distance=self.rc.reverify_distance, good_view_area=self.rc.reverify_min_area,
             merge_radius=self.rc.merge_radius,
+            looked=self.spatial.bev.frame_cells(self.cfg.frontier.look_range),
         )
 
     def _emit(self, payload: BaseModel, **images: np.ndarray) -> None:
@@ -182,6 +184,8 @@ class RuleLayer(TargetSelection):
                     self._emit(MissionStatusData(status="running", message=f"VLM call failed ({c.error}); continuing on geometric exploration"))
         if req.want_relations:
             self._last_relations_step = step
+        if req.looked is not None and res.calls and not res.calls[0].error:
+            self.spatial.bev.mark_looked(*req.looked)  # the detector has now looked at these cells
         # lift and merge every detection with the pose of its own frame
         det_nodes: dict[int, SemanticNode] = {}
         for i, lf in enumerate(res.lifted):

@@ -4,7 +4,10 @@ Hybrid exploration rule (used by the rule layer's target choice):
 1. a fresh, accepted VLM waypoint wins over frontiers until it is reached,
    found unreachable or older than ``max_age_steps``;
 2. otherwise the frontier with the highest J(f);
-3. no waypoint and no frontier: exploration is exhausted.
+3. no frontier left: the best coverage frontier, where the map holds known
+   area that the detector never looked at (depth is mapped every step,
+   detection only in VLM rounds, which the cooldown spaces out);
+4. none of those either: exploration is exhausted.
 
 A waypoint pixel is back-projected with the depth under it (median of a small
 patch) at the pose at which its image was taken, then accepted only if it
@@ -113,6 +116,11 @@ class SpatialLayer:
             # so before exploration counts as exhausted the masked ones come back, nearest first
             self.frontiers = extract_frontiers(
                 self.bev, grid, field, self.cfg.frontier, use_utility=False, blacklist=self.frontier_blacklist,
+            )
+        if not self.frontiers and self.cfg.frontier.coverage:
+            self.frontiers = extract_frontiers(
+                self.bev, grid, field, self.cfg.frontier, use_utility=self.cfg.frontier_utility,
+                blacklist=self.frontier_blacklist, coverage=True,
             )
         return self.frontiers
 

@@ -111,10 +111,12 @@ class TargetSelection:
                 if self.frontier_target is None or math.hypot(f.x - self.frontier_target[0], f.y - self.frontier_target[1]) > 0.01:
                     self._progress_best, self._progress_step = math.inf, step
                 self.frontier_target = (f.x, f.y)
+                self._frontier_is_coverage = f.coverage
             else:
                 self.frontier_target = None
             self._emit(FrontiersData(
-                frontiers=[FrontierItem(x=f.x, y=f.y, utility=f.utility, size=f.size, distance=f.distance)
+                frontiers=[FrontierItem(x=f.x, y=f.y, utility=f.utility, size=f.size, distance=f.distance,
+                                        coverage=f.coverage)
                            for f in frontiers[:50]], chosen=chosen))
         if self.frontier_target is None:
             self._no_target_count += 1
@@ -128,8 +130,11 @@ class TargetSelection:
             return self.target  # type: ignore[return-value]
         self._no_target_count = 0
         fx, fy = self.frontier_target
-        t = Target(fx, fy, "frontier", "best frontier by J = I / (D + eps) * M_vis" if self.cfg.frontier_utility
-                   else "nearest frontier", radius=fc.reached_radius)
+        if self._frontier_is_coverage:
+            why = "coverage frontier: no unknown space left, but floor here was mapped and never looked at by the detector"
+        else:
+            why = "best frontier by J = I / (D + eps) * M_vis" if self.cfg.frontier_utility else "nearest frontier"
+        t = Target(fx, fy, "frontier", why, radius=fc.reached_radius)
         self._set_target(t)
         return t
 
