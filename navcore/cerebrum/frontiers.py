@@ -1,9 +1,10 @@
 """Traversability, Fast Marching distance fields and scored frontiers over a BEV map.
 
-The FMM runs on a coarser copy of the map (``fmm_cell``, 10 cm by default)
-cropped to the known area plus a margin: scikit-fmm costs ~25 ms on a 300 x
-300 grid and ~100 ms on 600 x 600, while frontier choices barely move at
-10 cm (``benchmarks/bench_cerebrum.py`` measures both).
+The FMM runs on a copy of the map at ``fmm_cell`` (5 cm by default, the
+map's own cells) cropped to the known area plus a margin: scikit-fmm costs
+~25 ms on a 300 x 300 grid and ~100 ms on 600 x 600. A 10 cm copy is about
+2x faster but changes the chosen frontier too often to be the default
+(``benchmarks/bench_cerebrum.py`` measures both; docs/cerebrum.md).
 
 Frontier utility, the paper's J(f) = I(f) / (D(p_t, f) + eps) * M_vis(f):
 - I(f): unknown area (m^2) within ``info_radius`` of the frontier's
