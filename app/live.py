@@ -50,6 +50,7 @@ STATE_COLORS = {
     "rejected": (210, 50, 50),
     "blacklisted": (90, 90, 90),
 }
+COVERAGE_COLOR = (40, 200, 170)  # coverage frontiers (navcore.cerebrum.frontiers, coverage=True)
 TARGET_COLORS = {"goal": (40, 180, 70), "waypoint": (160, 60, 220), "frontier": (40, 120, 230), "none": (120, 120, 120)}
 MAP_LUT = np.array([[128, 128, 128], [255, 255, 255], [20, 20, 20]], np.uint8)  # unknown, free, occupied
 
@@ -299,7 +300,10 @@ class LiveScene:
             return
         pts = np.array([[f["x"], f["y"], 0.08] for f in fr], np.float32)
         self._frontiers.points = pts
-        self._frontiers.colors = utility_colors(np.array([f["utility"] for f in fr], np.float32))
+        colors = utility_colors(np.array([f["utility"] for f in fr], np.float32))
+        cov = np.array([bool(f.get("coverage")) for f in fr])
+        colors[cov] = COVERAGE_COLOR  # mapped floor the detector never looked at, not unknown space
+        self._frontiers.colors = colors
         self._frontiers.visible = True
         chosen = d.get("chosen")
         if chosen is not None and 0 <= chosen < len(fr):

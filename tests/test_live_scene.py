@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from conftest import free_port
 
-from app.live import STATE_COLORS, LiveScenes
+from app.live import COVERAGE_COLOR, STATE_COLORS, LiveScenes
 from missions.replay import replay_snapshot
 from missions.scripted import ScriptedMission
 from missions.store import Store
@@ -52,6 +52,10 @@ def test_live_scene_draws_every_layer_and_updates_the_map_in_place(tmp_path, sce
     assert live._frontiers.points.shape == (len(fr["frontiers"]), 3)
     assert len({tuple(c) for c in live._frontiers.colors}) == len(fr["frontiers"]), "distinct utilities, distinct colours"
     assert live._chosen.visible and tuple(live._chosen.position[:2]) == pytest.approx((fr["frontiers"][0]["x"], fr["frontiers"][0]["y"]))
+    # coverage frontiers (mapped floor never looked at) have their own colour
+    live._draw_frontiers({"frontiers": [{"x": 1.0, "y": 1.0, "utility": 2.0, "size": 9},
+                                        {"x": 2.0, "y": 1.0, "utility": 1.0, "size": 9, "coverage": True}], "chosen": 0})
+    assert tuple(live._frontiers.colors[1]) == COVERAGE_COLOR and tuple(live._frontiers.colors[0]) != COVERAGE_COLOR
     # the robot at its last pose, its body's footprint, the trajectory, the camera image on the frustum
     last_step = [e for e in events if e.type == "step"][-1].data
     assert tuple(live._robot.position[:2]) == pytest.approx((last_step["x"], last_step["y"]))
