@@ -72,6 +72,11 @@ class Embodiment:
     def inscribed_radius(self) -> float:
         return min(self.l_front, self.l_rear, self.width / 2.0)
 
+    @property
+    def disc_radius(self) -> float | None:
+        """The footprint is a disc of this radius (the habitat body: habitat-lab's cylinder agent), else None."""
+        return self.width / 2.0 if self.kind == "habitat" else None
+
     def camera(self) -> CameraSpec:
         intr = CameraIntrinsics.from_hfov(self.image_width, self.image_height, self.camera_hfov_deg)
         return CameraSpec(intr, height=self.camera_height, pitch=self.camera_pitch)

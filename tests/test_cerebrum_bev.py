@@ -76,14 +76,18 @@ def _handmade(unknown_right=True):
     return m
 
 
-def test_frontier_at_the_door_gap_is_found_and_scored():
-    m = _handmade()
-    pose = Pose2D(1.0, 3.0, 0.0)
+def _robot_field(m, pose):
+    """The coarse traversability grid and the geodesic field from the robot, as the spatial layer builds them."""
     grid = traversable_grid(m, 0.1, 0.22, keep_clear=(pose.x, pose.y))
     src = np.zeros(grid.free.shape, bool)
     cx, cy = grid.to_cell(pose.x, pose.y)
     src[cy, cx] = True
-    field = distance_field(grid, src)
+    return grid, distance_field(grid, src)
+
+
+def test_frontier_at_the_door_gap_is_found_and_scored():
+    m = _handmade()
+    grid, field = _robot_field(m, Pose2D(1.0, 3.0, 0.0))
     fr = extract_frontiers(m, grid, field, FrontierConfig())
     assert fr, "the gap in the wall is a frontier"
     best = fr[0]
@@ -97,12 +101,7 @@ def test_frontier_at_the_door_gap_is_found_and_scored():
 
 def test_visited_frontiers_are_masked_and_nearer_ones_win_by_distance():
     m = _handmade()
-    pose = Pose2D(1.0, 3.0, 0.0)
-    grid = traversable_grid(m, 0.1, 0.22, keep_clear=(pose.x, pose.y))
-    src = np.zeros(grid.free.shape, bool)
-    cx, cy = grid.to_cell(pose.x, pose.y)
-    src[cy, cx] = True
-    field = distance_field(grid, src)
+    grid, field = _robot_field(m, Pose2D(1.0, 3.0, 0.0))
     m.mark_visited(Pose2D(4.9, 3.0, 0.0), radius=1.0)
     assert extract_frontiers(m, grid, field, FrontierConfig()) == []  # M_vis = 0
     # the nearest-frontier baseline ignores M_vis and I
@@ -152,17 +151,12 @@ def test_frame_cells_survive_no_growth_and_points_marked_after_growth_land_in_pl
     assert not m.looked[m.world_to_cell(-5.0, 6.0)[::-1]]
 
 
-def test_coverage_frontiers_lead_to_known_area_the_detector_never_looked_at():
+def test_coverage_frontiers_lead_to_mapped_floor_the_detector_never_looked_at():
     m = _handmade()
     X, _ = np.meshgrid(*m.cell_to_world(np.arange(m.shape[1]), np.arange(m.shape[0])))
     m.grid[(m.grid == UNKNOWN) & (X > 5.0) & (X < 10.0)] = FREE  # the right room is mapped too
     m.grid[(X >= 9.95) & (X <= 10.1)] = OCCUPIED
-    pose = Pose2D(1.0, 3.0, 0.0)
-    grid = traversable_grid(m, 0.1, 0.22, keep_clear=(pose.x, pose.y))
-    src = np.zeros(grid.free.shape, bool)
-    cx, cy = grid.to_cell(pose.x, pose.y)
-    src[cy, cx] = True
-    field = distance_field(grid, src)
+    grid, field = _robot_field(m, Pose2D(1.0, 3.0, 0.0))
     cfg = FrontierConfig()
     m.looked[:] = (X < 5.0)  # the detector looked at the left room only
     m.mark_visited(Pose2D(4.7, 3.0, 0.0), radius=1.0)  # and the robot drove up to the door

@@ -145,7 +145,7 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
         from navcore.cerebellum.features import action_to_velocity
 
         teacher = GeodesicExpert(ExpertConfig(safety=0.04, speed_margin=0.1))  # the shipped run's teacher (card.json)
-    planners = [make_planner("straight" if teacher else planner, body, weights, dwa, shield) for _ in range(n)]
+    planners = [] if teacher else [make_planner(planner, body, weights, dwa, shield) for _ in range(n)]
     try:
         env.reset()
     except RuntimeError:
@@ -181,7 +181,8 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
         steps += 1
         for o in outcomes:
             k = ids_before[o.env]
-            planners[o.env].reset()
+            if planners:
+                planners[o.env].reset()
             if k >= 0 and k not in results:
                 results[k] = {"episode": k, "success": o.success, "collision": o.collision, "timeout": o.timeout,
                               "reached_1m": o.reached_1m,

@@ -53,7 +53,7 @@ class _Base:
         self.dims, self.limits = self.body.dims, self.body.limits
         # the habitat body is a disc (habitat-lab's cylinder agent, and the simulator's footprint): the
         # safety filter and DWA test the disc; the policy still sees its bounding square (trained on rectangles)
-        self.disc = embodiment.width / 2 if embodiment.kind == "habitat" else None
+        self.disc = embodiment.disc_radius
         self._last = np.zeros(2)
 
     def reset(self) -> None:
@@ -80,9 +80,10 @@ class DRLPlanner(_Base):
 
     With ``shield`` (the default) the policy's command passes the footprint
     safety filter of :mod:`navcore.cerebellum.shield`, which only lowers speed,
-    and a robot that has stalled short of its target for ``stall_s`` turns in
-    place for ``recovery_s`` before the policy drives again (the "spin"
-    recovery of Nav2 and move_base): the policy alone can park in front of an
+    and a robot that has stalled short of its target for ``stall_s`` recovers
+    (``PlannerConfig``): it turns to the open heading nearest the target and
+    drives it briefly before the policy drives again (Nav2's and move_base's
+    spin recovery plus a drive out): the policy alone can park in front of an
     obstacle it would have to turn away from, and the filter keeps it there.
     ``shield=False`` is the policy alone (the benchmark's ``drl-raw``).
     """

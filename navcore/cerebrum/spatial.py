@@ -4,9 +4,9 @@ Hybrid exploration rule (used by the rule layer's target choice):
 1. a fresh, accepted VLM waypoint wins over frontiers until it is reached,
    found unreachable or older than ``max_age_steps``;
 2. otherwise the frontier with the highest J(f);
-3. no frontier left: the best coverage frontier, where the map holds known
-   area that the detector never looked at (depth is mapped every step,
-   detection only in VLM rounds, which the cooldown spaces out);
+3. no frontier left: the best coverage frontier, at mapped floor that the
+   detector never looked at (depth is mapped every step, detection only in
+   VLM rounds, which the cooldown spaces out);
 4. none of those either: exploration is exhausted.
 
 A waypoint pixel is back-projected with the depth under it (median of a small

@@ -112,8 +112,8 @@ def scene_cache(scene: Scene, resolution: float = DEFAULT_RESOLUTION) -> _SceneC
 
 def footprint_samples(body: Embodiment, spacing: float) -> np.ndarray:
     """Body-frame points (N, 2) covering the footprint densely enough to hit any blocked cell."""
-    if body.kind == "habitat":
-        r = body.width / 2
+    if body.disc_radius is not None:
+        r = body.disc_radius
         n = int(math.ceil(2 * r / spacing)) + 1
         g = np.linspace(-r, r, n)
         xx, yy = np.meshgrid(g, g)
