@@ -102,7 +102,7 @@ class VerificationData(BaseModel):
 
 
 class CooldownData(BaseModel):
-    kind: Literal["long", "short", "none"]
+    kind: Literal["long", "short", "none", "view"]  # "view": the frame shows nothing the detector has not seen
     steps: int
     until_step: int
     reason: str = ""

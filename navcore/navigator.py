@@ -380,6 +380,8 @@ def continuous_config(cfg: CerebrumConfig, body, dt: float) -> CerebrumConfig:
     spin = int(math.ceil(2 * math.pi / (0.5 * body.w_max * dt)))
     rule = replace(cfg.rule, t_long=cfg.rule.t_long * k, t_short=cfg.rule.t_short * k,
                    approach_stuck_steps=cfg.rule.approach_stuck_steps * k, still_steps=cfg.rule.still_steps * k,
+                   closest_patience=cfg.rule.closest_patience * k,
+                   revisit_steps=cfg.rule.revisit_steps * k,
                    spin_steps=spin,
                    relations_every=cfg.rule.relations_every * k)
     frontier = replace(cfg.frontier, recompute_every=cfg.frontier.recompute_every * k,

@@ -59,7 +59,8 @@ def _drive(rule, vlm, obs, steps):
 def test_cooldown_after_absent_waits_t_long_steps():
     robot, obs = _scene()
     vlm = ScriptedVLM()  # no detections at all: target absent every round
-    rule = _rule(obs, CerebrumConfig(waypoint=replace(CerebrumConfig().waypoint, enabled=False)))
+    cfg = CerebrumConfig(waypoint=replace(CerebrumConfig().waypoint, enabled=False))
+    rule = _rule(obs, replace(cfg, rule=replace(cfg.rule, redundant_view=0.0)))  # the paper's cooldown alone
     t_long = rule.rc.t_long
     rounds = _drive(rule, vlm, obs, 12)
     assert rounds == list(range(0, 12, t_long + 1))
@@ -324,3 +325,47 @@ def test_with_no_frontier_left_the_robot_goes_to_look_at_what_it_only_mapped():
             break
     assert rule.mode == "done" and rule.end_reason == "exploration_exhausted"
 
+
+
+def test_stops_as_close_as_the_map_allows_after_the_planner_says_so_for_a_while():
+    # a node the robot cannot get within stop_distance of (it stands behind furniture in the inflated map): the
+    # planner reports "at_goal" where it is; the rule stops after closest_patience such steps, not at once, and
+    # a step that was not "at_goal" restarts the count (traced: a robot sat 425 steps 1.1 m from a TV)
+    robot, obs = _scene()
+    dets = [Detection(_box_of(robot, RED), "chair", 0.9)]
+    rule = _rule(obs)
+    rule.apply(run_round(ScriptedVLM(detections=deque([dets]), scene=deque(["yes"]), instance=deque(["yes"])),
+                        rule.make_request(obs, 0)), 0)
+    node = rule.committed
+    assert node is not None and not rule.records[node.node_id].needs_reverify
+    far = Pose2D(node.position[0] - 1.2, node.position[1], 0.0)  # beyond success_distance of the surface point
+    assert not rule.should_stop(far)  # not at goal: keep approaching
+    patience = rule.rc.closest_patience
+    assert [rule.should_stop(far, planner_at_goal=True) for _ in range(patience - 1)] == [False] * (patience - 1)
+    assert not rule.should_stop(far)  # the planner moved again: the count starts over
+    assert [rule.should_stop(far, planner_at_goal=True) for _ in range(patience)] == [False] * (patience - 1) + [True]
+    reasons = [e.payload.reason for e in rule.outbox if isinstance(e.payload, TargetData)]
+    assert "as close as the map allows" in reasons[-1]
+
+
+def test_a_view_with_nothing_new_waits_for_a_new_view_or_revisit_steps():
+    robot, obs = _scene()
+    vlm = ScriptedVLM()
+    rule = _rule(obs, CerebrumConfig(waypoint=replace(CerebrumConfig().waypoint, enabled=False)))
+    rc = rule.rc
+    assert rule.spatial.bev.frame_novelty(rule.cfg.frontier.look_range) == 1.0  # nothing looked at yet
+    # the robot stands still: after the first round the same frame is redundant, rounds come every revisit_steps
+    rounds = _drive(rule, vlm, obs, 2 * rc.revisit_steps + 1)
+    assert rounds == [0, rc.revisit_steps, 2 * rc.revisit_steps]
+    views = [e.payload for e in rule.outbox if isinstance(e.payload, CooldownData) and e.payload.kind == "view"]
+    assert len(views) == 2 and views[0].until_step == rc.revisit_steps  # one event per wait, not one per step
+    # the robot turns to face the unseen half of the room: a new view gets its round when the cooldown ends
+    robot.pose = Pose2D(robot.pose.x, robot.pose.y, math.pi)
+    obs2 = robot.observe()
+    rule.spatial.update(obs2)
+    assert rule.spatial.bev.frame_novelty(rule.cfg.frontier.look_range) > rc.redundant_view
+    step = 2 * rc.revisit_steps + rc.t_long + 1
+    assert rule.wants_round(step)
+    # the no_cooldown ablation asks on every step, redundant or not
+    rule2 = _rule(obs, CerebrumConfig.for_ablation("no_cooldown"))
+    assert _drive(rule2, vlm, obs, 4) == [0, 1, 2, 3]

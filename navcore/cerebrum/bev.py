@@ -196,6 +196,18 @@ class BEVMap:
         keep = np.hypot(x - cx, y - cy) <= look_range
         return x[keep], y[keep]
 
+    def frame_novelty(self, look_range: float) -> float:
+        """Share of the last frame's cells within ``look_range`` the detector has not looked at yet (1 if none)."""
+        if self._last_frame is None:
+            return 1.0
+        flat, (cx, cy) = self._last_frame
+        iy, ix = np.divmod(flat, self.shape[1])
+        x, y = self.cell_to_world(ix, iy)
+        keep = np.hypot(x - cx, y - cy) <= look_range
+        if not keep.any():
+            return 1.0
+        return 1.0 - float(self.looked[iy[keep], ix[keep]].mean())
+
     def mark_looked(self, xs: np.ndarray, ys: np.ndarray) -> None:
         """The detector ran on a frame that covered these world points (from :meth:`frame_cells`)."""
         if len(xs) == 0:

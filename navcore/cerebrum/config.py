@@ -63,6 +63,11 @@ class RuleConfig:
     two_stage: bool = True  # False = the single_stage ablation (commit on detection)
     t_long: int = 3  # steps after "target absent"; ablation in docs/cerebrum.md
     t_short: int = 1  # steps after "instance mismatch"; ablation in docs/cerebrum.md
+    # A frame whose cells within look range the detector has almost all looked at already (new share below
+    # redundant_view) shows nothing new: after the cooldown, a round on such frames waits until the view shows
+    # something new or revisit_steps have passed since the last round (docs/design-notes.md). 0 = off.
+    redundant_view: float = 0.05
+    revisit_steps: int = 8
     success_distance: float = 1.0  # m; the paper's and Habitat's d
     stop_distance: float = 0.8  # m to the node's estimated surface point; 0.2 m under d for depth and merge error
     reverify_distance: float = 2.5  # m; a first verification from farther is repeated from closer
@@ -71,6 +76,7 @@ class RuleConfig:
     max_candidates: int = 3  # stage-2 crops per round; the largest boxes first
     merge_radius: float = 0.6  # m; sightings of one label closer than this are one node
     min_box_area_px: float = 60.0  # px^2; smaller boxes are too small to verify
+    closest_patience: int = 6  # steps 'at_goal' (as close as the map allows) before stopping farther than stop_distance
     approach_stuck_steps: int = 25  # steps without progress toward a goal before it is blacklisted
     still_steps: int = 30  # steps exploring within still_radius of one spot before its target is given up
     still_radius: float = 0.3  # m; just over one 0.25 m step (engineering choice)
@@ -117,5 +123,5 @@ class CerebrumConfig:
         if ablation == "single_stage":
             return replace(cfg, rule=replace(cfg.rule, two_stage=False))
         if ablation == "no_cooldown":
-            return replace(cfg, rule=replace(cfg.rule, t_long=0, t_short=0))
+            return replace(cfg, rule=replace(cfg.rule, t_long=0, t_short=0, redundant_view=0.0))
         return cfg

@@ -5,7 +5,10 @@ States: ``explore`` (no committed goal) -> ``approach`` (a node passed stage
 (:mod:`navcore.cerebrum.rounds`) are gated by the paper's adaptive cooldown:
 after a round whose target was absent (no candidate, or stage 1 said no) the
 next round waits ``t_long`` steps; after an instance mismatch (stage 2 said
-no) ``t_short`` steps; after a match none. A committed node seen only from far
+no) ``t_short`` steps; after a match none. While exploring, a frame that shows
+nothing new (the detector has already looked at all but ``redundant_view`` of
+its cells) waits on until the view changes or ``revisit_steps`` have passed
+since the last round. A committed node seen only from far
 or small is verified again (stage 2) once the robot is within
 ``reverify_distance``; a "no" then drops it. A node is rejected (skipped
 from then on) when its stage-2 "no" answers from good views outnumber its
@@ -115,6 +118,9 @@ class RuleLayer(TargetSelection):
         self._progress_best = math.inf
         self._still_anchor: tuple[float, float] | None = None  # where the robot has stayed since _still_step
         self._still_step = 0
+        self._at_goal_run = 0  # steps running the planner has said 'at_goal' while approaching a node
+        self._last_round_step = -10**9
+        self._view_deferred = False  # a 'view' cooldown event was emitted since the last round
         self._progress_step = 0
         self._last_relations_step = -10**9
         self._unreachable_count = 0
@@ -140,9 +146,19 @@ class RuleLayer(TargetSelection):
         if self.mode == "approach":
             rec = self.records.get(self.committed.node_id) if self.committed else None
             return bool(rec and rec.needs_reverify and self._dist_to_committed() <= self.rc.reverify_distance)
+        if (self.rc.redundant_view > 0 and step - self._last_round_step < self.rc.revisit_steps
+                and self.spatial.bev.frame_novelty(self.cfg.frontier.look_range) < self.rc.redundant_view):
+            if not self._view_deferred:
+                self._view_deferred = True
+                until = self._last_round_step + self.rc.revisit_steps
+                self._emit(CooldownData(kind="view", steps=until - step, until_step=until,
+                                        reason="the view shows nothing the detector has not looked at: "
+                                               "waiting for a new view"))
+            return False
         return True
 
     def make_request(self, obs: Observation, step: int) -> RoundRequest:
+        self._last_round_step, self._view_deferred = step, False
         reverify = self.committed if self.mode == "approach" else None
         exclusions = []
         for node in self.semantic.nodes.values():

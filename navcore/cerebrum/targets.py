@@ -56,10 +56,22 @@ class TargetSelection:
         if self.mode != "approach" or self.committed is None:
             return False
         rec = self.records.get(self.committed.node_id)
+        self._at_goal_run = self._at_goal_run + 1 if planner_at_goal else 0
         if rec is not None and rec.needs_reverify:
             return False
         d = math.hypot(self.committed.position[0] - pose.x, self.committed.position[1] - pose.y)
-        return d <= self.rc.stop_distance or (planner_at_goal and d <= 0.95 * self.rc.success_distance)
+        if d <= self.rc.stop_distance or (planner_at_goal and d <= 0.95 * self.rc.success_distance):
+            return True
+        # The planner widens the goal region around a node it cannot get within stop_distance of (the node
+        # stands on or behind furniture the inflated map blocks) and then reports "at_goal" where it is: as close
+        # as the map allows. Waiting there helps nothing (traced: a robot sat 1.1 m from a TV's estimated surface
+        # point, 0.75 m from its true surface, for 425 steps until the step limit). Once the planner has said so
+        # for closest_patience steps running (time to face the node and map its surroundings), stop.
+        if self._at_goal_run >= self.rc.closest_patience:
+            self._set_target_reason(f"stopping {d:.2f} m from {self.committed.node_id}'s estimated surface point: "
+                                    f"as close as the map allows")
+            return True
+        return False
 
     def choose_target(self, step: int) -> Target:
         """The hybrid rule: committed goal > fresh waypoint > best frontier > exhausted."""
