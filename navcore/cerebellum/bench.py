@@ -150,6 +150,16 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
         env.reset()
     except RuntimeError:
         raise BenchError(f"no start/goal pair 3-10 m apart fits a {body.name} body on {maps}") from None
+    starts: dict[int, dict] = {}  # episode -> its map, start pose and goal, read when it begins
+
+    def record_start(i: int) -> None:
+        if current[i] >= 0:
+            starts[current[i]] = {"map": env.specs[i].grid.name,
+                                  "start": [round(float(v), 4) for v in env.world.pose[i]],
+                                  "goal": [round(float(v), 4) for v in env.goal[i]]}
+
+    for i in range(n):
+        record_start(i)
     camera = body.camera()
     blank_rgb, blank_depth = np.zeros((1, 1, 3), np.uint8), np.zeros((1, 1), np.float32)
     results: dict[int, dict] = {}
@@ -187,7 +197,8 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
                 results[k] = {"episode": k, "success": o.success, "collision": o.collision, "timeout": o.timeout,
                               "reached_1m": o.reached_1m,
                               "time_s": round(o.steps * DT, 2), "path_length": round(o.path_length, 3),
-                              "geodesic": round(o.geodesic, 3)}
+                              "geodesic": round(o.geodesic, 3), **starts.get(k, {})}
+            record_start(o.env)  # the env is already on its next episode (or idle: current < 0)
     rows = [results[k] for k in sorted(results)]
     out = summarise(planner, body, maps, dynamic, rows, latencies, time.perf_counter() - t_start, weights, seed)
     if planner == "drl":
