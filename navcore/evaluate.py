@@ -210,6 +210,11 @@ def _rate(rows: list[dict], key: str) -> float:
     return sum(float(r[key]) for r in rows) / len(rows) if rows else math.nan
 
 
+def _points(d: float) -> float:
+    """A difference of rates in SR points, rounded past float noise (185/200 - 181/200 is 2 points, not more)."""
+    return round(100.0 * d, 6)
+
+
 def check_targets(results: Sequence[dict[str, Any]]) -> list[str]:
     """Issue 4's targets, each as a line with the measured figures and whether it holds."""
     by = {(r["task"], r["ablation"]): r for r in results if not r.get("cooldown")}  # the shipped defaults only
@@ -239,7 +244,7 @@ def check_targets(results: Sequence[dict[str, Any]]) -> list[str]:
         ca, cb = _rate(a, "vlm_calls"), _rate(b, "vlm_calls")
         sa, sb = _rate(a, "success"), _rate(b, "success")
         lines.append(f"- ObjectNav cooldown: {cb:.1f} -> {ca:.1f} VLM calls / episode ({cb / ca:.2f}x), SR {sb:.2f} -> {sa:.2f} "
-                     f"({len(a)} episodes): {verdict(cb >= 3 * ca and sb - sa <= 0.02)}")
+                     f"({len(a)} episodes): {verdict(cb >= 3 * ca and _points(sb - sa) <= 2.0)}")
     floors = {"objectnav": (0.60, 0.30), "iin": (0.40, None), "textnav": (0.40, None), "ovon": (0.40, None)}
     for task, (sr_min, spl_min) in floors.items():
         r = by.get((task, "none"))
