@@ -36,14 +36,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from cerebellum_table import ROBOTS, cell_path  # noqa: E402
 
-from navcore.cerebellum.bench import (  # noqa: E402
-    BENCH_SALT,
-    BENCH_STAGE,
-    SUBGOAL_AHEAD,
-    _body_array,
-    parse_maps,
-)
-from navcore.cerebellum.curriculum import STAGES  # noqa: E402
+from navcore.cerebellum.bench import episode_rng, episode_spec, parse_maps  # noqa: E402
 from navcore.cerebellum.env import EpisodeConfig, EpisodeSpec, NavEnv  # noqa: E402
 from navcore.cerebellum.feasibility import cspace_free, default_inflate, feasibility, path_clearance  # noqa: E402
 from navcore.embodiment import parse_body  # noqa: E402
@@ -57,15 +50,14 @@ def bench_episodes(robot: str, maps: str, episodes: int, seed: int = 0) -> list[
     grids = parse_maps(maps, body)
     state = {"k": 0, "attempts": 0}
 
-    def rng_for_reset(i: int) -> np.random.Generator:  # run_bench's next_rng for a queued episode
+    def rng_for_reset(i: int) -> np.random.Generator:  # as run_bench's, for one queued episode
         state["attempts"] = 0
-        return np.random.default_rng([BENCH_SALT, seed, state["k"]])
+        return episode_rng(seed, state["k"])
 
-    def sampler(i: int, rng: np.random.Generator) -> EpisodeSpec:  # run_bench's sampler
+    def sampler(i: int, rng: np.random.Generator) -> EpisodeSpec:
         k = state["k"] + state["attempts"]
         state["attempts"] += 1
-        return EpisodeSpec(grids[k % len(grids)], _body_array(body), BENCH_STAGE, 0, False,
-                           STAGES[BENCH_STAGE].people, 360.0, False, SUBGOAL_AHEAD)
+        return episode_spec(grids, body, k, False)
 
     env = NavEnv(1, sampler, seed=seed, grid_shape=grids[0].shape, res=grids[0].res, episode=EpisodeConfig(),
                  noise=False)

@@ -327,16 +327,21 @@ def test_with_no_frontier_left_the_robot_goes_to_look_at_what_it_only_mapped():
 
 
 
-def test_stops_as_close_as_the_map_allows_after_the_planner_says_so_for_a_while():
-    # a node the robot cannot get within stop_distance of (it stands behind furniture in the inflated map): the
-    # planner reports "at_goal" where it is; the rule stops after closest_patience such steps, not at once, and
-    # a step that was not "at_goal" restarts the count (traced: a robot sat 425 steps 1.1 m from a TV)
+def _committed_from_a_good_view():
+    """A rule layer that committed the red chair from a good view (no re-verification due), and the node."""
     robot, obs = _scene()
     dets = [Detection(_box_of(robot, RED), "chair", 0.9)]
     rule = _rule(obs)
     rule.apply(run_round(ScriptedVLM(detections=deque([dets]), scene=deque(["yes"]), instance=deque(["yes"])),
                         rule.make_request(obs, 0)), 0)
-    node = rule.committed
+    return rule, rule.committed
+
+
+def test_stops_as_close_as_the_map_allows_after_the_planner_says_so_for_a_while():
+    # a node the robot cannot get within stop_distance of (it stands behind furniture in the inflated map): the
+    # planner reports "at_goal" where it is; the rule stops after closest_patience such steps, not at once, and
+    # a step that was not "at_goal" restarts the count (traced: a robot sat 425 steps 1.1 m from a TV)
+    rule, node = _committed_from_a_good_view()
     assert node is not None and not rule.records[node.node_id].needs_reverify
     far = Pose2D(node.position[0] - 1.2, node.position[1], 0.0)  # beyond success_distance of the surface point
     assert not rule.should_stop(far)  # not at goal: keep approaching
@@ -369,3 +374,16 @@ def test_a_view_with_nothing_new_waits_for_a_new_view_or_revisit_steps():
     # the no_cooldown ablation asks on every step, redundant or not
     rule2 = _rule(obs, CerebrumConfig.for_ablation("no_cooldown"))
     assert _drive(rule2, vlm, obs, 4) == [0, 1, 2, 3]
+
+
+def test_the_at_goal_count_starts_over_with_each_approach():
+    # steps "at_goal" during one approach must not count toward the next one (a goal dropped and another
+    # committed later): the new approach gets its own closest_patience
+    rule, node = _committed_from_a_good_view()
+    far = Pose2D(node.position[0] - 1.2, node.position[1], 0.0)
+    patience = rule.rc.closest_patience
+    assert not any(rule.should_stop(far, planner_at_goal=True) for _ in range(patience - 1))
+    rule.mode = "explore"  # the goal was dropped ...
+    assert not rule.should_stop(far, planner_at_goal=True)
+    rule.mode = "approach"  # ... and a node committed again
+    assert not rule.should_stop(far, planner_at_goal=True)

@@ -107,6 +107,17 @@ def _body_array(b: Embodiment) -> np.ndarray:
     return np.array([b.l_front, b.l_rear, b.width / 2, b.v_max, b.w_max, b.a_v_max, b.a_w_max])
 
 
+def episode_rng(seed: int, k: int) -> np.random.Generator:
+    """The generator that places bench episode ``k`` (its start and goal) for ``--seed``."""
+    return np.random.default_rng([BENCH_SALT, seed, k])
+
+
+def episode_spec(grids: list[GridMap], body: Embodiment, k: int, dynamic: bool) -> EpisodeSpec:
+    """Bench episode ``k``'s map (map k; the next one when no start/goal pair fits there) and settings."""
+    return EpisodeSpec(grids[k % len(grids)], _body_array(body), BENCH_STAGE, 0, dynamic, STAGES[BENCH_STAGE].people,
+                       360.0, False, SUBGOAL_AHEAD)
+
+
 def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool = False,
               weights: Path | None = None, seed: int = 0, dwa: DWAConfig | None = None, shield: bool = True) -> dict:
     if planner not in ("drl", "dwa", "straight", "teacher"):
@@ -122,20 +133,17 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
     n = min(BATCH, episodes)
     queue = list(range(episodes))
     current = [-1] * n
-    people = STAGES[BENCH_STAGE].people
-
     attempts = [0] * n
 
     def next_rng(i: int) -> np.random.Generator:
         current[i] = queue.pop(0) if queue else -1
         attempts[i] = 0
-        return np.random.default_rng([BENCH_SALT, seed, max(current[i], 0) + (episodes if current[i] < 0 else 0)])
+        return episode_rng(seed, max(current[i], 0) + (episodes if current[i] < 0 else 0))
 
     def sampler(i: int, rng: np.random.Generator) -> EpisodeSpec:
-        # episode k uses map k; if no start/goal pair fits this body there, the next map (deterministically)
         k = max(current[i], 0) + attempts[i]
         attempts[i] += 1
-        return EpisodeSpec(grids[k % len(grids)], _body_array(body), BENCH_STAGE, 0, dynamic, people, 360.0, False, SUBGOAL_AHEAD)
+        return episode_spec(grids, body, k, dynamic)
 
     env = NavEnv(n, sampler, seed=seed, grid_shape=shape, res=grids[0].res, episode=EpisodeConfig(), noise=False)
     env.rng_for_reset = next_rng

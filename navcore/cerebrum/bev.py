@@ -182,31 +182,30 @@ class BEVMap:
         if self.in_bounds(ix, iy):
             cv2.circle(self.visited.view(np.uint8), (int(ix), int(iy)), r, 1, -1)
 
+    def _frame_near(self, look_range: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(iy, ix, x, y) of the cells the last :meth:`update` saw within ``look_range`` m of the camera."""
+        if self._last_frame is None:
+            e = np.zeros(0, np.int64)
+            return e, e, np.zeros(0), np.zeros(0)
+        flat, (cx, cy) = self._last_frame
+        iy, ix = np.divmod(flat, self.shape[1])
+        x, y = self.cell_to_world(ix, iy)
+        keep = np.hypot(x - cx, y - cy) <= look_range
+        return iy[keep], ix[keep], x[keep], y[keep]
+
     def frame_cells(self, look_range: float) -> tuple[np.ndarray, np.ndarray]:
         """World (x, y) centres of the cells the last :meth:`update` saw within ``look_range`` m of the camera.
 
         World coordinates, so that a VLM round that finishes after the grid
         grew can still mark what its frame covered (:meth:`mark_looked`).
         """
-        if self._last_frame is None:
-            return np.zeros(0), np.zeros(0)
-        flat, (cx, cy) = self._last_frame
-        iy, ix = np.divmod(flat, self.shape[1])
-        x, y = self.cell_to_world(ix, iy)
-        keep = np.hypot(x - cx, y - cy) <= look_range
-        return x[keep], y[keep]
+        _, _, x, y = self._frame_near(look_range)
+        return x, y
 
     def frame_novelty(self, look_range: float) -> float:
         """Share of the last frame's cells within ``look_range`` the detector has not looked at yet (1 if none)."""
-        if self._last_frame is None:
-            return 1.0
-        flat, (cx, cy) = self._last_frame
-        iy, ix = np.divmod(flat, self.shape[1])
-        x, y = self.cell_to_world(ix, iy)
-        keep = np.hypot(x - cx, y - cy) <= look_range
-        if not keep.any():
-            return 1.0
-        return 1.0 - float(self.looked[iy[keep], ix[keep]].mean())
+        iy, ix, _, _ = self._frame_near(look_range)
+        return 1.0 - float(self.looked[iy, ix].mean()) if len(iy) else 1.0
 
     def mark_looked(self, xs: np.ndarray, ys: np.ndarray) -> None:
         """The detector ran on a frame that covered these world points (from :meth:`frame_cells`)."""

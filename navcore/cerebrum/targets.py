@@ -54,6 +54,7 @@ class TargetSelection:
     def should_stop(self, pose: Pose2D, planner_at_goal: bool = False) -> bool:
         """In approach: close enough to the committed node (and confirmed if it had to be)."""
         if self.mode != "approach" or self.committed is None:
+            self._at_goal_run = 0  # a run counts for one approach only
             return False
         rec = self.records.get(self.committed.node_id)
         self._at_goal_run = self._at_goal_run + 1 if planner_at_goal else 0
