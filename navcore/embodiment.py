@@ -103,20 +103,20 @@ PRESETS: dict[str, Embodiment] = {
     # operating values, not the hardware maxima. Camera: RealSense D455 on
     # the head, ~0.40 m; Livox MID-360 on the back, ~0.45 m.
     "go2": Embodiment(
-        "go2", 0.35, 0.35, 0.31, v_max=0.6, w_max=1.2, a_v_max=1.0, a_w_max=2.5,
+        "go2", 0.35, 0.35, 0.31, v_max=0.6, w_max=1.2, a_v_max=1.0, a_w_max=2.5, v_min=-0.3,
         camera_height=0.40, lidar_height=0.25, kind="quadruped",
     ),
     # Unitree G1 humanoid: 1.32 m tall, about 0.45 m wide and 0.20 m deep
     # standing (Unitree G1 datasheet; max walking speed 2 m/s). We drive it at
     # a walking pace with gentle accelerations; head camera at ~1.20 m.
     "g1": Embodiment(
-        "g1", 0.10, 0.10, 0.45, v_max=0.8, w_max=1.0, a_v_max=0.6, a_w_max=1.5,
+        "g1", 0.10, 0.10, 0.45, v_max=0.8, w_max=1.0, a_v_max=0.6, a_w_max=1.5, v_min=-0.2,
         camera_height=1.20, lidar_height=0.5, kind="humanoid",
     ),
     # A wheeled base of the Clearpath Jackal's size: 0.508 x 0.430 m, max 2.0
     # m/s (Clearpath Jackal spec sheet); indoors we cap it at 1.0 m/s.
     "wheeled": Embodiment(
-        "wheeled", 0.254, 0.254, 0.43, v_max=1.0, w_max=1.5, a_v_max=1.5, a_w_max=3.0,
+        "wheeled", 0.254, 0.254, 0.43, v_max=1.0, w_max=1.5, a_v_max=1.5, a_w_max=3.0, v_min=-0.3,
         camera_height=0.50, lidar_height=0.3, kind="wheeled",
     ),
 }
@@ -141,6 +141,6 @@ def parse_body(spec: str, **limits) -> Embodiment:
     length, width = float(m.group(1)), float(m.group(2))
     if length <= 0 or width <= 0:
         raise EmbodimentError(f"bad body {spec!r}: length and width must be positive")
-    defaults = dict(v_max=0.8, w_max=1.2, a_v_max=1.0, a_w_max=2.0)
+    defaults = dict(v_max=0.8, w_max=1.2, a_v_max=1.0, a_w_max=2.0, v_min=-0.2)
     defaults.update(limits)
     return Embodiment(f"{length:g}x{width:g}", length / 2, length / 2, width, kind="generic", **defaults)

@@ -269,3 +269,72 @@ def test_drl_recovery_turns_to_the_open_heading_then_drives_out(weights):
     out = [p.plan(obs2, (3.0, 0.0)) for _ in range(5)]
     assert p._creep_left > 0 and all(o.v > 0.0 for o in out[1:])
     assert max(o.v for o in out) <= p.cfg.creep_v * body.v_max + 1e-9
+
+
+def test_shield_rolls_a_reversing_command_out_backwards():
+    from dataclasses import replace
+
+    from navcore.cerebellum.features import BodyLimits
+    from navcore.cerebellum.shield import SafetyShield
+
+    body = PRESETS["go2"]  # l_rear 0.35 m, may reverse at 0.3 m/s
+    lim = BodyLimits.from_embodiment(body)
+    shield = SafetyShield(lim.dims, lim.limits, 0.1, v_min=body.v_min)
+    back = np.array([body.v_min, 0.0])
+    behind = -_wall_ahead(body.l_rear + 0.02)  # a wall 2 cm behind the rear edge
+    out = shield.filter(behind, back, np.zeros(2))
+    assert back[0] < out[0] < 0.0  # slowed before the wall behind
+    assert shield._clearance(behind, out[None, :], np.zeros(2))[0] > shield.cfg.margin
+    np.testing.assert_allclose(shield.filter(-_wall_ahead(5.0), back, back), back)  # open behind: unchanged
+    # a wall ahead does not stop a robot backing away from it
+    np.testing.assert_allclose(shield.filter(_wall_ahead(body.l_front + 0.01), back, np.zeros(2)), back)
+    # inside the margin already: backing away passes; strict, only what keeps the full margin does
+    tight = -_wall_ahead(body.l_rear + 0.005)
+    assert shield.filter(tight, np.array([0.0, 0.0]), np.zeros(2), strict=True)[0] == 0.0
+    assert shield.filter(tight, back, np.zeros(2), strict=True)[0] == 0.0
+    # a forward-only body's shield never rolls out a reverse (the command is clipped at 0 first)
+    fwd = SafetyShield(lim.dims, lim.limits, 0.1)
+    assert fwd._clearance(behind, back[None, :], np.zeros(2))[0] == pytest.approx(
+        fwd._clearance(behind, np.zeros((1, 2)), np.zeros(2))[0])
+    assert replace(body, v_min=0.0).v_min == 0.0
+
+
+def _wedge(body) -> np.ndarray:
+    """A wall just beyond the shield's margin in front of the body: turning either way swings a front
+    corner into the margin; open behind."""
+    return _wall_ahead(body.l_front + 0.016, half=1.5, step=0.01)
+
+
+def test_drl_recovery_backs_out_when_neither_turn_is_free(weights):
+    from dataclasses import replace
+
+    body = PRESETS["g1"]  # 0.2 m deep, 0.45 m wide: its front corners swing 0.15 m forward in a 45 deg turn
+    assert body.v_min < 0.0
+    p = DRLPlanner(body, weights[2])
+    p.command = lambda points, goal, vel: np.array([body.v_max, 0.0])  # a policy that pushes into the wall
+    obs = _obs(_wedge(body))
+    cmds = [p.plan(obs, (3.0, 0.5)) for _ in range(30)]
+    assert all(c.v <= 1e-9 for c in cmds)  # the shield never lets it drive on
+    assert p.recoveries == 1 and p.backups == 1
+    back = [c for c in cmds if c.v < 0.0]
+    assert back and min(c.v for c in back) >= -p.cfg.backup_v - 1e-9 and all(c.w == 0.0 for c in back)
+    # the same body without reverse: it turns (blocked) and waits, it never backs up
+    q = DRLPlanner(replace(body, v_min=0.0), weights[2])
+    q.command = p.command
+    assert all(q.plan(obs, (3.0, 0.5)).v >= 0.0 for _ in range(60)) and q.backups == 0
+    # a wall right behind as well: no back-up move is made
+    r = DRLPlanner(body, weights[2])
+    r.command = p.command
+    boxed = np.vstack([_wedge(body), -_wall_ahead(body.l_rear + 0.01, half=1.5, step=0.01)])
+    assert all(r.plan(_obs(boxed), (3.0, 0.5)).v >= 0.0 for _ in range(60))
+
+
+def test_world_reverses_only_bodies_that_may():
+    from navcore.cerebellum.world import BatchWorld
+
+    w = BatchWorld(2, (8, 8), 0.05)
+    w.limits[:] = (1.0, 1.0, 1.0, 1.0)
+    w.v_min[:] = (0.0, -0.3)
+    w.vel[:] = 0.0
+    cmd = w.limit_command(np.array([[-1.0, 0.0], [-1.0, 0.0]]))
+    np.testing.assert_allclose(cmd[:, 0], [0.0, -0.1])  # forward only; reverse within a_v * dt

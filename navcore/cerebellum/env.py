@@ -70,6 +70,7 @@ class EpisodeSpec:
     fov_deg: float = 360.0
     direct: bool = False
     lookahead: float = 2.5
+    v_min: float = 0.0  # m/s the body may reverse at (<= 0; training bodies drive forward only)
 
 
 @dataclass
@@ -148,7 +149,7 @@ class NavEnv:
         if len(free) < 2:
             return False
         w.edt[i], w.origin[i] = edt, grid.origin
-        w.body[i], w.limits[i] = spec.body[:3], spec.body[3:]
+        w.body[i], w.limits[i], w.v_min[i] = spec.body[:3], spec.body[3:], min(spec.v_min, 0.0)
         w.p_on[i] = False
         for _ in range(6):
             gi, gj = free[rng.integers(len(free))]

@@ -44,6 +44,13 @@ class PlannerConfig:
     creep_v: float = 0.3  # share of v_max
     escape_free: float = 0.4  # m of free run ahead that makes a heading open
     escape_bias: float = 0.5  # m of free run traded per rad away from the target's bearing
+    # A body that may reverse (Embodiment.v_min < 0) and whose recovery turn the shield has blocked both
+    # ways (wedged: a corner at the front, no room to swing) backs straight out for at most backup_s at
+    # backup_v m/s (capped by |v_min|), through the shield, then turns again; at most max_backups times per
+    # recovery (Nav2's BackUp behaviour). Forward-only bodies skip this.
+    backup_s: float = 1.5
+    backup_v: float = 0.2  # m/s
+    max_backups: int = 2
 
 
 class _Base:
@@ -95,7 +102,8 @@ class DRLPlanner(_Base):
         if not path.is_file():
             raise FileNotFoundError(f"no cerebellum weights at {path}; train with `fsunav cerebellum train`")
         self.policy = NumpyPolicy(path)
-        self.shield = SafetyShield(self.dims, self.limits, cfg.dt, disc=self.disc) if shield else None
+        self.shield = (SafetyShield(self.dims, self.limits, cfg.dt, disc=self.disc, v_min=min(embodiment.v_min, 0.0))
+                       if shield else None)
         self.recover = shield  # the recovery turn comes with the shield (it is what keeps the turn safe)
         self.recoveries = 0
         self._poses: list[tuple[float, float, float]] = []
@@ -103,12 +111,17 @@ class DRLPlanner(_Base):
         self._recovery_sign = 1.0
         self._escape_yaw: float | None = None  # world heading the recovery turns to, then drives
         self._creep_left = 0
+        self._backup_left = 0
+        self._backups = 0  # back-ups in the current recovery
+        self._forced_sign: float | None = None  # the recovery turns this way after the other was blocked
+        self.backups = 0  # back-ups since construction (for logs and tests)
 
     def reset(self) -> None:
         super().reset()
         self._poses.clear()
         self._recovery_left = 0
         self._creep_left = 0
+        self._backup_left = 0
 
     def _stalled(self, observation: Observation) -> bool:
         p = observation.pose
@@ -124,12 +137,13 @@ class DRLPlanner(_Base):
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)
         if dist < self.cfg.goal_tolerance:
-            self._recovery_left = self._creep_left = 0
+            self._recovery_left = self._creep_left = self._backup_left = 0
             return self._stop(vel)
         stalled = self._stalled(observation) if self.recover else False
         yaw = observation.pose.yaw
-        if stalled and self._recovery_left == 0 and self._creep_left == 0:
+        if stalled and self._recovery_left == 0 and self._creep_left == 0 and self._backup_left == 0:
             self._recovery_left = int(round(self.cfg.recovery_s / self.cfg.dt))
+            self._backups, self._forced_sign = 0, None
             bearing = math.atan2(goal[1], goal[0])
             heading = self.open_heading(observation.points, bearing)
             self._escape_yaw = None if heading is None else yaw + heading
@@ -137,6 +151,10 @@ class DRLPlanner(_Base):
             self._recovery_sign = 1.0 if rel >= 0 else -1.0
             self.recoveries += 1
             self._poses.clear()
+        if self._backup_left > 0:
+            back = self._backup(observation, vel)
+            if back is not None:
+                return self._finish(back, vel)
         if self._recovery_left > 0:
             self._recovery_left -= 1
             w = self.cfg.recovery_w * self.limits[1]
@@ -146,14 +164,27 @@ class DRLPlanner(_Base):
                     self._recovery_left = 0
                     self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt))
                 else:
-                    self._recovery_sign = 1.0 if err > 0 else -1.0
+                    if self._forced_sign is None:
+                        self._recovery_sign = 1.0 if err > 0 else -1.0
                     w = min(w, abs(err) / self.cfg.dt * 0.5)  # slow down onto the heading
             if self._recovery_left > 0:
                 desired = np.array([0.0, self._recovery_sign * w])
                 if self.shield is not None:
                     safe = self.shield.filter(observation.points, desired, vel)
-                    if safe[1] == 0.0:  # this way round is blocked: the other way
+                    if safe[1] == 0.0:  # this way round is blocked
+                        if self.embodiment.v_min < 0.0 and self._backups < self.cfg.max_backups:
+                            # back out, then turn again with a fresh allowance
+                            self._backups += 1
+                            self.backups += 1
+                            self._forced_sign = None
+                            self._backup_left = int(round(self.cfg.backup_s / self.cfg.dt))
+                            self._recovery_left = int(round(self.cfg.recovery_s / self.cfg.dt))
+                            back = self._backup(observation, vel)
+                            if back is not None:
+                                return self._finish(back, vel)
+                        # the other way round, for the rest of this recovery
                         self._recovery_sign = -self._recovery_sign
+                        self._forced_sign = self._recovery_sign
                         safe = self.shield.filter(observation.points, -desired, vel)
                     desired = safe
                 return self._finish(desired, vel)
@@ -169,6 +200,18 @@ class DRLPlanner(_Base):
         if self.shield is not None:
             desired = self.shield.filter(observation.points, desired, vel)
         return self._finish(desired, vel)
+
+    def _backup(self, observation: Observation, vel: np.ndarray) -> np.ndarray | None:
+        """One back-up step's desired (v, 0) through the shield; None (and the back-up ends) when the rear
+        is blocked."""
+        self._backup_left -= 1
+        desired = np.array([-min(self.cfg.backup_v, -self.embodiment.v_min), 0.0])
+        if self.shield is not None:  # strict: backing up is a blind-ish move, it keeps the full margin
+            desired = self.shield.filter(observation.points, desired, vel, strict=True)
+        if desired[0] < 0.0:
+            return desired
+        self._backup_left = 0
+        return None
 
     def open_heading(self, points: np.ndarray | None, bearing: float) -> float | None:
         """Robot-frame heading (rad) of the best open way out: free run along the body's corridor, capped at

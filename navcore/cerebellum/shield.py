@@ -43,9 +43,10 @@ class SafetyShield:
     place that the disc makes freely)."""
 
     def __init__(self, dims: np.ndarray, limits: np.ndarray, dt: float, cfg: ShieldConfig = ShieldConfig(),
-                 disc: float | None = None):
+                 disc: float | None = None, v_min: float = 0.0):
         self.lf, self.lr, self.wh = (float(x) for x in dims)
         self.disc = disc
+        self.v_min = min(float(v_min), 0.0)  # a reversing command (v < 0) is rolled out backwards
         self.limits = np.asarray(limits, dtype=np.float64)
         self.dt, self.cfg = dt, cfg
         # points farther than the body's extent + its braking distance from v_max + ``reach`` cannot matter
@@ -56,12 +57,13 @@ class SafetyShield:
         """Minimum footprint clearance (C,) along each candidate's execute-then-brake rollout."""
         cfg = self.cfg
         v_max, w_max, a_v, a_w = self.limits
-        first = accel_limited(cmds, np.broadcast_to(vel, cmds.shape), self.limits, self.dt)  # (C, 2)
-        t_stop = np.maximum(first[:, 0] / a_v, np.abs(first[:, 1]) / a_w)
+        first = accel_limited(cmds, np.broadcast_to(vel, cmds.shape), self.limits, self.dt, self.v_min)  # (C, 2)
+        t_stop = np.maximum(np.abs(first[:, 0]) / a_v, np.abs(first[:, 1]) / a_w)
         n = int(np.ceil((self.dt + float(t_stop.max()) + cfg.extra_time) / cfg.sim_dt)) + 1
         t = np.arange(1, n + 1) * cfg.sim_dt  # (n,)
         after = np.maximum(t - self.dt, 0.0)[None, :]
-        v = np.where(t[None, :] <= self.dt, first[:, :1], np.maximum(first[:, :1] - a_v * after, 0.0))  # (C, n)
+        v = np.where(t[None, :] <= self.dt, first[:, :1],
+                     np.sign(first[:, :1]) * np.maximum(np.abs(first[:, :1]) - a_v * after, 0.0))  # (C, n)
         w = np.where(t[None, :] <= self.dt, first[:, 1:], np.sign(first[:, 1:]) * np.maximum(np.abs(first[:, 1:]) - a_w * after, 0.0))
         th = np.cumsum(w * cfg.sim_dt, axis=1)
         mid = th - 0.5 * w * cfg.sim_dt
@@ -78,8 +80,9 @@ class SafetyShield:
             return np.hypot(px, py) - self.disc
         return point_rect_distance(px, py, self.lf, self.lr, self.wh)
 
-    def filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray) -> np.ndarray:
-        """Desired (v, w) -> the fastest candidate whose braking rollout keeps the margin."""
+    def filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray, strict: bool = False) -> np.ndarray:
+        """Desired (v, w) -> the fastest candidate whose braking rollout keeps the margin (``strict``: even
+        when the robot is already inside it, so that nothing but standing still passes there)."""
         desired = np.asarray(desired, dtype=np.float64)
         if points is None or len(points) == 0:
             return desired
@@ -89,7 +92,7 @@ class SafetyShield:
         if len(pts) == 0:
             return desired
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
-        need = min(self.cfg.margin, now - 1e-3)  # already inside the margin: just do not get closer
+        need = self.cfg.margin if strict else min(self.cfg.margin, now - 1e-3)  # inside it: do not get closer
         vel = np.asarray(vel, dtype=np.float64)
         if self._clearance(pts, desired[None, :], vel)[0] > need:  # the common case: one rollout
             return desired

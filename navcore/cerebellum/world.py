@@ -71,6 +71,7 @@ class BatchWorld:
         self.vel = np.zeros((e, 2))  # v, w
         self.body = np.ones((e, 3)) * 0.2  # l_front, l_rear, w/2
         self.limits = np.ones((e, 4))  # v_max, w_max, a_v_max, a_w_max
+        self.v_min = np.zeros(e)  # m/s, <= 0: how fast each body may reverse (0: forward only)
         p = max_people
         self.p_a = np.zeros((e, p, 2))  # person walks between a and b
         self.p_b = np.zeros((e, p, 2))
@@ -165,7 +166,7 @@ class BatchWorld:
     def limit_command(self, desired: np.ndarray, envs: np.ndarray | None = None, dt: float = DT) -> np.ndarray:
         """Desired (v, w) -> the command the body can reach in one period from its current (v, w)."""
         envs = np.arange(self.n) if envs is None else envs
-        return accel_limited(desired, self.vel[envs], self.limits[envs], dt)
+        return accel_limited(desired, self.vel[envs], self.limits[envs], dt, v_min=self.v_min[envs])
 
     def step(self, command: np.ndarray, dt: float = DT) -> None:
         """Apply (v, w) commands already within the limits (see :meth:`limit_command`) for ``dt``."""
@@ -179,8 +180,10 @@ class BatchWorld:
         self._move_people(dt)
 
 
-def accel_limited(desired: np.ndarray, vel: np.ndarray, limits: np.ndarray, dt: float = DT, v_min: float = 0.0) -> np.ndarray:
-    """Clip desired (v, w) (..., 2) to the speed limits and to what the accelerations reach in ``dt``."""
+def accel_limited(desired: np.ndarray, vel: np.ndarray, limits: np.ndarray, dt: float = DT,
+                  v_min: float | np.ndarray = 0.0) -> np.ndarray:
+    """Clip desired (v, w) (..., 2) to the speed limits (v in [v_min, v_max]) and to what the accelerations
+    reach in ``dt``."""
     v_max, w_max, a_v, a_w = limits[..., 0], limits[..., 1], limits[..., 2], limits[..., 3]
     v = np.clip(desired[..., 0], vel[..., 0] - a_v * dt, vel[..., 0] + a_v * dt)
     w = np.clip(desired[..., 1], vel[..., 1] - a_w * dt, vel[..., 1] + a_w * dt)
