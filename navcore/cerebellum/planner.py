@@ -170,7 +170,10 @@ class DRLPlanner(_Base):
             if self._recovery_left > 0:
                 desired = np.array([0.0, self._recovery_sign * w])
                 if self.shield is not None:
-                    safe = self.shield.filter(observation.points, desired, vel)
+                    # a body that can back out turns only with the full margin (a turn in place sweeps the
+                    # corners through what the scan may not show inside the margin); it backs up instead
+                    strict = self.embodiment.v_min < 0.0
+                    safe = self.shield.filter(observation.points, desired, vel, strict=strict)
                     if safe[1] == 0.0:  # this way round is blocked
                         if self.embodiment.v_min < 0.0 and self._backups < self.cfg.max_backups:
                             # back out, then turn again with a fresh allowance
@@ -185,7 +188,7 @@ class DRLPlanner(_Base):
                         # the other way round, for the rest of this recovery
                         self._recovery_sign = -self._recovery_sign
                         self._forced_sign = self._recovery_sign
-                        safe = self.shield.filter(observation.points, -desired, vel)
+                        safe = self.shield.filter(observation.points, -desired, vel, strict=strict)
                     desired = safe
                 return self._finish(desired, vel)
         if self._creep_left > 0:
@@ -206,8 +209,13 @@ class DRLPlanner(_Base):
         is blocked."""
         self._backup_left -= 1
         desired = np.array([-min(self.cfg.backup_v, -self.embodiment.v_min), 0.0])
-        if self.shield is not None:  # strict: backing up is a blind-ish move, it keeps the full margin
-            desired = self.shield.filter(observation.points, desired, vel, strict=True)
+        pts = observation.points
+        if self.shield is not None and pts is not None and len(pts):
+            # the points behind the drive centre (what a straight back-up approaches) keep the full margin,
+            # even if the robot is inside it at the front; and no point may come closer than it is now
+            rear = pts[np.asarray(pts)[:, 0] < 0.0]
+            desired = self.shield.filter(rear, desired, vel, strict=True)
+            desired = self.shield.filter(pts, desired, vel)
         if desired[0] < 0.0:
             return desired
         self._backup_left = 0
