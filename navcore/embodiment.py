@@ -27,7 +27,8 @@ class Embodiment:
     w_max: float  # rad/s
     a_v_max: float  # m/s^2
     a_w_max: float  # rad/s^2
-    v_min: float = 0.0  # m/s; 0 = no reversing (the paper's planners drive forward)
+    v_min: float = 0.0  # m/s, <= 0: the fastest back-up (0: none). The policy drives forward; only the
+    # DRL planner's stall recovery reverses (a short straight back-up when a turn in place is blocked)
     camera_height: float = 0.88  # m
     camera_pitch: float = 0.0  # rad, negative looks down
     camera_hfov_deg: float = 79.0  # the paper's Habitat protocol
@@ -101,20 +102,23 @@ PRESETS: dict[str, Embodiment] = {
     # Unitree Go2: standing 0.70 x 0.31 x 0.40 m (Unitree Go2 datasheet); the
     # paper drove it at up to 0.6 m/s. Turn/accel limits are conservative
     # operating values, not the hardware maxima. Camera: RealSense D455 on
-    # the head, ~0.40 m; Livox MID-360 on the back, ~0.45 m.
+    # the head, ~0.40 m; Livox MID-360 on the back, ~0.45 m. It walks backwards;
+    # we allow a slow 0.3 m/s back-up (recoveries only).
     "go2": Embodiment(
         "go2", 0.35, 0.35, 0.31, v_max=0.6, w_max=1.2, a_v_max=1.0, a_w_max=2.5, v_min=-0.3,
         camera_height=0.40, lidar_height=0.25, kind="quadruped",
     ),
     # Unitree G1 humanoid: 1.32 m tall, about 0.45 m wide and 0.20 m deep
     # standing (Unitree G1 datasheet; max walking speed 2 m/s). We drive it at
-    # a walking pace with gentle accelerations; head camera at ~1.20 m.
+    # a walking pace with gentle accelerations; head camera at ~1.20 m. Backward
+    # steps at up to 0.2 m/s (recoveries only).
     "g1": Embodiment(
         "g1", 0.10, 0.10, 0.45, v_max=0.8, w_max=1.0, a_v_max=0.6, a_w_max=1.5, v_min=-0.2,
         camera_height=1.20, lidar_height=0.5, kind="humanoid",
     ),
     # A wheeled base of the Clearpath Jackal's size: 0.508 x 0.430 m, max 2.0
-    # m/s (Clearpath Jackal spec sheet); indoors we cap it at 1.0 m/s.
+    # m/s (Clearpath Jackal spec sheet); indoors we cap it at 1.0 m/s, and
+    # reversing (recoveries only) at 0.3 m/s.
     "wheeled": Embodiment(
         "wheeled", 0.254, 0.254, 0.43, v_max=1.0, w_max=1.5, a_v_max=1.5, a_w_max=3.0, v_min=-0.3,
         camera_height=0.50, lidar_height=0.3, kind="wheeled",
@@ -141,6 +145,6 @@ def parse_body(spec: str, **limits) -> Embodiment:
     length, width = float(m.group(1)), float(m.group(2))
     if length <= 0 or width <= 0:
         raise EmbodimentError(f"bad body {spec!r}: length and width must be positive")
-    defaults = dict(v_max=0.8, w_max=1.2, a_v_max=1.0, a_w_max=2.0, v_min=-0.2)
+    defaults = dict(v_max=0.8, w_max=1.2, a_v_max=1.0, a_w_max=2.0, v_min=-0.2)  # a slow back-up, like g1
     defaults.update(limits)
     return Embodiment(f"{length:g}x{width:g}", length / 2, length / 2, width, kind="generic", **defaults)

@@ -189,8 +189,10 @@ class FMMFollower:
         return DiscreteAction.TURN_LEFT if err > 0 else DiscreteAction.TURN_RIGHT
 
     def subgoal(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap,
-                distance: float) -> tuple[float, float]:
-        """The point ``distance`` m down the FMM gradient from the robot toward the target."""
+                distance: float, visible_min: float = 1.0) -> tuple[float, float]:
+        """The farthest point, at most ``distance`` m down the FMM gradient from the robot toward the
+        target, that the robot sees along the inflated free space; never nearer than ``visible_min`` m down
+        it (the cerebellum bench's rule, ``EpisodeConfig.visible_min``)."""
         pose = observation.pose
         grid, field = self.field(target_xy, bev_map, (pose.x, pose.y))
         cx, cy = grid.to_cell(pose.x, pose.y)
@@ -199,8 +201,8 @@ class FMMFollower:
             return target_xy
         self.last_distance = float(field[cy, cx])
         self.last_status = "at_goal" if field[cy, cx] <= 0 else "ok"
-        steps = int(distance / grid.res)
-        for _ in range(steps):
+        walked, run = [], 0.0  # (cell, metres down the gradient) of each step
+        while run < distance:
             y0, y1 = max(0, cy - 1), min(field.shape[0], cy + 2)
             x0, x1 = max(0, cx - 1), min(field.shape[1], cx + 2)
             win = field[y0:y1, x0:x1]
@@ -208,10 +210,16 @@ class FMMFollower:
             ny, nx = y0 + k // win.shape[1], x0 + k % win.shape[1]
             if field[ny, nx] >= field[cy, cx]:
                 break
+            run += grid.res * math.hypot(nx - cx, ny - cy)
             cx, cy = nx, ny
-        if field[cy, cx] <= 0:
+            walked.append(((cx, cy), run))
+        if field[cy, cx] <= 0 and grid.line_free(pose.x, pose.y, *target_xy):
             return target_xy
-        wx, wy = grid.to_world(cx, cy)
+        for (ix, iy), along in reversed(walked):  # the farthest walked point in sight
+            wx, wy = grid.to_world(ix, iy)
+            if along <= visible_min or grid.line_free(pose.x, pose.y, wx, wy):
+                return float(wx), float(wy)
+        wx, wy = grid.to_world(cx, cy)  # no step down the gradient: the robot's own cell
         return float(wx), float(wy)
 
 

@@ -78,3 +78,39 @@ def test_episode_has_a_geodesic_path_and_ends_in_success_or_collision():
         if len(ends) >= 4:
             break
     assert ends and all(o.success for o in ends)  # an empty room: pure pursuit always arrives
+
+
+def test_visible_subgoal_stays_in_sight_around_a_corner():
+    from dataclasses import replace
+
+    from navcore.cerebellum.maps import resample_polyline
+    from navcore.cerebellum.world import sample_edt
+
+    occ = box_room()
+    occ[63:65, :80] = True  # a wall across y = 3.2 m from the left side to x = 4 m
+    grid = GridMap(occ, 0.05)
+    body = np.array([0.25, 0.25, 0.2, 0.8, 1.5, 1.5, 3.0])
+    seen = {}
+    for visible in (False, True):
+        spec = EpisodeSpec(grid, body, 0, 0, False, (0, 0), 360.0, False, 5.0, visible_subgoal=visible)
+        env = NavEnv(1, lambda i, rng: spec, seed=0, grid_shape=occ.shape)
+        env.reset()
+        # the route from below the wall, round its end and back above it
+        path = resample_polyline(np.array([[2.0, 2.0], [5.0, 2.0], [5.0, 4.5], [2.0, 4.5]]), 0.25)
+        env.path[0, : len(path)], env.path[0, len(path):] = path, path[-1]
+        env.path_n[0], env.path_idx[0] = len(path), 0
+        env.world.pose[0] = (3.5, 2.0, 0.0)
+        env._update_subgoal(np.array([0]))
+        seen[visible] = env.subgoal[0].copy()
+    np.testing.assert_allclose(seen[False], (4.0, 4.5), atol=0.01)  # 5 m on: behind the wall
+    sub = seen[True]
+    assert sub[0] == pytest.approx(5.0, abs=0.01) and 2.5 < sub[1] < 4.5  # on the leg up, still in view
+    line = np.linspace((3.5, 2.0), sub, 50)
+    edt = sample_edt(env.world.edt[:1], env.world.origin[:1], env.world.res, line[None, :, 0], line[None, :, 1])
+    assert (edt > body[2]).all()
+    # in the open the rule changes nothing
+    open_spec = replace(spec, grid=GridMap(box_room(), 0.05), lookahead=2.0)
+    env = NavEnv(1, lambda i, rng: open_spec, seed=0, grid_shape=occ.shape)
+    env.reset()
+    assert env.path_n[0] > 9  # >= 3 m of path: 2 m on is a path point short of the goal
+    np.testing.assert_allclose(env.subgoal[0], env.path[0, env.path_idx[0] + 8])

@@ -55,3 +55,21 @@ def test_follower_takes_a_doorway_the_inflated_map_allows():
     goal = (3.0, 4.5)
     pose, visited = _drive(planner, bev, Pose2D(3.0, 1.5, math.pi / 2), goal)
     assert math.hypot(pose.x - goal[0], pose.y - goal[1]) <= planner.goal_radius + 0.05, visited[-10:]
+
+
+def test_velocity_planners_subgoal_stays_in_sight_through_a_doorway():
+    from navcore.planners import FMMFollower
+
+    body = PRESETS["go2"]
+    f = FMMFollower(body)
+    bev = _doorway_map(1.0)
+    cam = CameraSpec(CameraIntrinsics.from_hfov(640, 480, 79.0))
+    obs = Observation(rgb=np.zeros((1, 1, 3), np.uint8), depth=np.zeros((1, 1), np.float32),
+                      pose=Pose2D(1.5, 2.4, 0.0), camera=cam, time=0.0)
+    goal = (1.0, 4.5)  # through the door at x = 3 m, then back left
+    blind = f.subgoal(obs, goal, bev, 3.0, visible_min=99.0)  # 3 m down the gradient, wherever that is
+    seen = f.subgoal(obs, goal, bev, 3.0)
+    grid, _ = f.field(goal, bev, (1.5, 2.4))
+    assert not grid.line_free(1.5, 2.4, *blind)  # past the door frame, behind the wall
+    assert grid.line_free(1.5, 2.4, *seen)
+    assert math.hypot(seen[0] - 1.5, seen[1] - 2.4) >= 0.9 and seen[1] < 3.3

@@ -24,7 +24,7 @@ from navcore.cerebellum.features import (
     state_vector,
 )
 from navcore.cerebellum.maps import GridMap, MapSpec, descend_path, geodesic_from, resample_polyline
-from navcore.cerebellum.world import DT, BatchWorld, ScanSpec, point_rect_distance
+from navcore.cerebellum.world import DT, BatchWorld, ScanSpec, point_rect_distance, sample_edt
 
 
 @dataclass(frozen=True)
@@ -45,6 +45,11 @@ class EpisodeConfig:
     goal_tolerance: float = 0.3  # m from the drive centre to the goal counts as arrived
     distance: tuple[float, float] = (3.0, 10.0)  # m of geodesic path between start and goal (issue 5)
     lookahead: tuple[float, float] = (1.5, 3.5)  # m along the path: "a few metres", as the navigator does
+    # a visible sub-goal (EpisodeSpec.visible_subgoal): the farthest path point up to the lookahead, but at
+    # least visible_min m on, whose straight line from the robot keeps the body's half width from
+    # obstacles (checked from visible_from m out, so that a robot beside a wall still sees ahead)
+    visible_min: float = 1.0
+    visible_from: float = 0.4
     direct_prob: float = 0.25  # in open rooms, sometimes the goal itself with no path
     path_spacing: float = 0.25  # m between stored path points
     max_path_points: int = 160  # 40 m of path
@@ -71,6 +76,7 @@ class EpisodeSpec:
     direct: bool = False
     lookahead: float = 2.5
     v_min: float = 0.0  # m/s the body may reverse at (<= 0; training bodies drive forward only)
+    visible_subgoal: bool = False  # the bench's sub-goal rule (EpisodeConfig.visible_min); training: False
 
 
 @dataclass
@@ -115,6 +121,7 @@ class NavEnv:
         self.fov = np.full(e, 2 * np.pi)
         self.lookahead = np.full(e, 2.5)
         self.direct = np.zeros(e, dtype=bool)
+        self.visible = np.zeros(e, dtype=bool)
         self.specs: list[EpisodeSpec | None] = [None] * e
         self.last_ranges = np.full((e, scan.beams), np.inf)
         # benchmarks set this so episode k is the same whatever the planner and env order
@@ -190,6 +197,7 @@ class NavEnv:
             self.max_steps[i] = min(cfg.max_steps, int(math.ceil(t_max / DT)))
             self.fov[i] = math.radians(spec.fov_deg)
             self.direct[i], self.lookahead[i] = spec.direct, spec.lookahead
+            self.visible[i] = spec.visible_subgoal
             if spec.dynamic:
                 self._place_people(i, spec, grid)
             self.specs[i] = spec
@@ -246,9 +254,31 @@ class NavEnv:
         self.path_idx[envs] = idx[np.arange(len(envs)), d.argmin(axis=1)]
         ahead = np.round(self.lookahead[envs] / self.cfg.path_spacing).astype(np.int64)
         sub = np.minimum(self.path_idx[envs] + ahead, self.path_n[envs] - 1)
+        vis = self.visible[envs]
+        if vis.any():
+            sub[vis] = self._visible_subgoal(envs[vis], sub[vis])
         self.subgoal[envs] = self.path[envs, sub]
         direct = self.direct[envs]
         self.subgoal[envs[direct]] = self.goal[envs[direct]]
+
+    def _visible_subgoal(self, envs: np.ndarray, sub: np.ndarray) -> np.ndarray:
+        """Path index of each robot's farthest point, from its place on the path up to ``sub``, that it sees
+        along a corridor of its half width (a pure-pursuit carrot that does not cut through a door frame);
+        never nearer than ``visible_min`` m down the path."""
+        cfg, w = self.cfg, self.world
+        k = int((sub - self.path_idx[envs]).max()) + 1
+        cand = np.minimum(self.path_idx[envs][:, None] + np.arange(k)[None], sub[:, None])  # (E, k)
+        pts = self.path[envs[:, None], cand]  # (E, k, 2)
+        robot = w.pose[envs, None, None, :2]
+        t = np.linspace(0.0, 1.0, 16)[None, None, :, None]
+        seg = robot + (pts[:, :, None, :] - robot) * t  # (E, k, 16, 2) samples of each line of sight
+        edt = sample_edt(w.edt[envs], w.origin[envs], w.res, seg[..., 0], seg[..., 1])
+        near = np.linalg.norm(seg - robot, axis=-1) <= cfg.visible_from
+        seen = ((edt > w.body[envs, 2][:, None, None]) | near).all(axis=2)  # (E, k)
+        seen[:, : max(1, int(round(cfg.visible_min / cfg.path_spacing)) + 1)] = True
+        blocked = ~seen
+        first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), k)  # the first point out of sight
+        return cand[np.arange(len(envs)), np.clip(first - 1, 0, k - 1)]
 
     # ------------------------------------------------------------------ observing
 

@@ -44,10 +44,12 @@ class PlannerConfig:
     creep_v: float = 0.3  # share of v_max
     escape_free: float = 0.4  # m of free run ahead that makes a heading open
     escape_bias: float = 0.5  # m of free run traded per rad away from the target's bearing
-    # A body that may reverse (Embodiment.v_min < 0) and whose recovery turn the shield has blocked both
-    # ways (wedged: a corner at the front, no room to swing) backs straight out for at most backup_s at
-    # backup_v m/s (capped by |v_min|), through the shield, then turns again; at most max_backups times per
-    # recovery (Nav2's BackUp behaviour). Forward-only bodies skip this.
+    # The recovery's turn keeps the shield's full margin (rectangles; a disc's turn sweeps nothing). When
+    # the shield blocks it, a body that may reverse (Embodiment.v_min < 0; wedged: a corner at the front,
+    # no room to swing) backs straight out for at most backup_s at backup_v m/s (capped by |v_min|), the
+    # scan behind the drive centre keeping the full margin, then turns again with a fresh recovery_s; at
+    # most max_backups times per recovery (Nav2's BackUp behaviour). Otherwise, or after that, it turns the
+    # other way for the rest of the recovery.
     backup_s: float = 1.5
     backup_v: float = 0.2  # m/s
     max_backups: int = 2
@@ -92,6 +94,9 @@ class DRLPlanner(_Base):
     drives it briefly before the policy drives again (Nav2's and move_base's
     spin recovery plus a drive out): the policy alone can park in front of an
     obstacle it would have to turn away from, and the filter keeps it there.
+    When the filter blocks that turn (a corner in front, no room to swing), a
+    body that may reverse backs straight out first (Nav2's BackUp); the
+    policy itself only ever drives forward.
     ``shield=False`` is the policy alone (the benchmark's ``drl-raw``).
     """
 
@@ -170,9 +175,10 @@ class DRLPlanner(_Base):
             if self._recovery_left > 0:
                 desired = np.array([0.0, self._recovery_sign * w])
                 if self.shield is not None:
-                    # a body that can back out turns only with the full margin (a turn in place sweeps the
-                    # corners through what the scan may not show inside the margin); it backs up instead
-                    strict = self.embodiment.v_min < 0.0
+                    # a rectangle turns only with the full margin: a turn in place sweeps its corners through
+                    # what the scan may not show inside the margin (a body that can reverse backs up
+                    # instead); a disc's turn sweeps nothing
+                    strict = self.disc is None
                     safe = self.shield.filter(observation.points, desired, vel, strict=strict)
                     if safe[1] == 0.0:  # this way round is blocked
                         if self.embodiment.v_min < 0.0 and self._backups < self.cfg.max_backups:
