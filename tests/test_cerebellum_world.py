@@ -93,7 +93,7 @@ def test_visible_subgoal_stays_in_sight_around_a_corner():
     seen = {}
     for visible in (False, True):
         spec = EpisodeSpec(grid, body, 0, 0, False, (0, 0), 360.0, False, 5.0, visible_subgoal=visible)
-        env = NavEnv(1, lambda i, rng: spec, seed=0, grid_shape=occ.shape)
+        env = NavEnv(1, lambda i, rng, spec=spec: spec, seed=0, grid_shape=occ.shape)
         env.reset()
         # the route from below the wall, round its end and back above it
         path = resample_polyline(np.array([[2.0, 2.0], [5.0, 2.0], [5.0, 4.5], [2.0, 4.5]]), 0.25)
