@@ -191,8 +191,9 @@ class FMMFollower:
     def subgoal(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap,
                 distance: float, visible_min: float = 1.0) -> tuple[float, float]:
         """The farthest point, at most ``distance`` m down the FMM gradient from the robot toward the
-        target, that the robot sees along the inflated free space; never nearer than ``visible_min`` m down
-        it (the cerebellum bench's rule, ``EpisodeConfig.visible_min``)."""
+        target, that the robot sees along the inflated free space, never nearer than ``visible_min`` m down
+        it; short of the target it is moved out to ``distance`` m from the robot on the same bearing (the
+        cerebellum bench's rule: ``EpisodeConfig.visible_min``, ``extend_carrot``)."""
         pose = observation.pose
         grid, field = self.field(target_xy, bev_map, (pose.x, pose.y))
         cx, cy = grid.to_cell(pose.x, pose.y)
@@ -218,6 +219,9 @@ class FMMFollower:
         for (ix, iy), along in reversed(walked):  # the farthest walked point in sight
             wx, wy = grid.to_world(ix, iy)
             if along <= visible_min or grid.line_free(pose.x, pose.y, wx, wy):
+                d = math.hypot(wx - pose.x, wy - pose.y)
+                if 1e-6 < d < distance:
+                    wx, wy = pose.x + (wx - pose.x) * distance / d, pose.y + (wy - pose.y) * distance / d
                 return float(wx), float(wy)
         wx, wy = grid.to_world(cx, cy)  # no step down the gradient: the robot's own cell
         return float(wx), float(wy)

@@ -83,6 +83,7 @@ def test_episode_has_a_geodesic_path_and_ends_in_success_or_collision():
 def test_visible_subgoal_stays_in_sight_around_a_corner():
     from dataclasses import replace
 
+    from navcore.cerebellum.env import extend_carrot
     from navcore.cerebellum.maps import resample_polyline
     from navcore.cerebellum.world import sample_edt
 
@@ -103,14 +104,24 @@ def test_visible_subgoal_stays_in_sight_around_a_corner():
         env._update_subgoal(np.array([0]))
         seen[visible] = env.subgoal[0].copy()
     np.testing.assert_allclose(seen[False], (4.0, 4.5), atol=0.01)  # 5 m on: behind the wall
-    sub = seen[True]
-    assert sub[0] == pytest.approx(5.0, abs=0.01) and 2.5 < sub[1] < 4.5  # on the leg up, still in view
-    line = np.linspace((3.5, 2.0), sub, 50)
+    here = np.array([3.5, 2.0])
+    k = env._visible_subgoal(np.array([0]), np.array([env.path_n[0] - 1]))[0]
+    point = env.path[0, k]
+    assert point[0] == pytest.approx(5.0, abs=0.01) and 2.5 < point[1] < 4.5  # on the leg up, still in view
+    line = np.linspace(here, point, 50)
     edt = sample_edt(env.world.edt[:1], env.world.origin[:1], env.world.res, line[None, :, 0], line[None, :, 1])
     assert (edt > body[2]).all()
+    # handed on in that point's direction at the lookahead's 5 m (a nearer carrot reads as an arrival)
+    sub = seen[True]
+    assert np.linalg.norm(sub - here) == pytest.approx(5.0)
+    np.testing.assert_allclose((sub - here) / 5.0, (point - here) / np.linalg.norm(point - here), atol=1e-9)
     # in the open the rule changes nothing
     open_spec = replace(spec, grid=GridMap(box_room(), 0.05), lookahead=2.0)
     env = NavEnv(1, lambda i, rng: open_spec, seed=0, grid_shape=occ.shape)
     env.reset()
     assert env.path_n[0] > 9  # >= 3 m of path: 2 m on is a path point short of the goal
-    np.testing.assert_allclose(env.subgoal[0], env.path[0, env.path_idx[0] + 8])
+    far = env.path[0, env.path_idx[0] + 8]
+    here = env.world.pose[0, :2]
+    np.testing.assert_allclose(env.subgoal[0], extend_carrot(here, far, 2.0))
+    np.testing.assert_allclose(extend_carrot(here, far, 0.1), far)  # never pulled in
+    np.testing.assert_allclose(extend_carrot(here, far, 9.0, False), far)  # nor moved at all when told not to

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from navcore.cerebrum.bev import FREE, OCCUPIED, BEVMap
 from navcore.embodiment import PRESETS
@@ -71,5 +72,9 @@ def test_velocity_planners_subgoal_stays_in_sight_through_a_doorway():
     seen = f.subgoal(obs, goal, bev, 3.0)
     grid, _ = f.field(goal, bev, (1.5, 2.4))
     assert not grid.line_free(1.5, 2.4, *blind)  # past the door frame, behind the wall
-    assert grid.line_free(1.5, 2.4, *seen)
-    assert math.hypot(seen[0] - 1.5, seen[1] - 2.4) >= 0.9 and seen[1] < 3.3
+    # handed on at the full 3 m on the bearing of a path point in sight, at least 1 m down the path
+    assert math.hypot(seen[0] - 1.5, seen[1] - 2.4) == pytest.approx(3.0)
+    ux, uy = (seen[0] - 1.5) / 3.0, (seen[1] - 2.4) / 3.0
+    assert grid.line_free(1.5, 2.4, 1.5 + 0.9 * ux, 2.4 + 0.9 * uy)
+    bx, by = blind[0] - 1.5, blind[1] - 2.4
+    assert math.atan2(uy, ux) < math.atan2(by, bx) - 0.1  # turned away from the door frame's far side

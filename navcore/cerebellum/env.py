@@ -40,6 +40,19 @@ class RewardConfig:
     collision: float = -10.0
 
 
+def extend_carrot(here: np.ndarray, carrot: np.ndarray, distance: np.ndarray | float,
+                  grow: np.ndarray | bool = True) -> np.ndarray:
+    """``carrot`` (..., 2) moved out to ``distance`` m from ``here`` along the same bearing where it is nearer
+    (and ``grow``): the direction of a visible sub-goal at the distance the policy was trained on, which
+    otherwise slows down for a sub-goal it takes for an arrival."""
+    d = carrot - here
+    length = np.linalg.norm(d, axis=-1)
+    want = np.maximum(length, distance)
+    ok = np.asarray(grow) & (length > 1e-6)
+    scale = np.where(ok, want / np.maximum(length, 1e-6), 1.0)
+    return here + d * scale[..., None]
+
+
 @dataclass(frozen=True)
 class EpisodeConfig:
     goal_tolerance: float = 0.3  # m from the drive centre to the goal counts as arrived
@@ -47,7 +60,8 @@ class EpisodeConfig:
     lookahead: tuple[float, float] = (1.5, 3.5)  # m along the path: "a few metres", as the navigator does
     # a visible sub-goal (EpisodeSpec.visible_subgoal): the farthest path point up to the lookahead, but at
     # least visible_min m on, whose straight line from the robot keeps the body's half width from
-    # obstacles (checked from visible_from m out, so that a robot beside a wall still sees ahead)
+    # obstacles (checked from visible_from m out, so that a robot beside a wall still sees ahead); short
+    # of the goal it is handed on at the lookahead's distance in its direction (extend_carrot)
     visible_min: float = 1.0
     visible_from: float = 0.4
     direct_prob: float = 0.25  # in open rooms, sometimes the goal itself with no path
@@ -258,6 +272,10 @@ class NavEnv:
         if vis.any():
             sub[vis] = self._visible_subgoal(envs[vis], sub[vis])
         self.subgoal[envs] = self.path[envs, sub]
+        if vis.any():  # the visible carrot's direction at the lookahead's distance (short of the goal)
+            ev, sv = envs[vis], sub[vis]
+            here = self.world.pose[ev, :2]
+            self.subgoal[ev] = extend_carrot(here, self.subgoal[ev], self.lookahead[ev], sv < self.path_n[ev] - 1)
         direct = self.direct[envs]
         self.subgoal[envs[direct]] = self.goal[envs[direct]]
 
