@@ -46,6 +46,7 @@ from navcore.types import (
     ActResult,
     DiscreteAction,
     Goal,
+    Observation,
     Pose2D,
     Robot,
     SemanticNode,
@@ -288,8 +289,19 @@ class Navigator:
 
                 if target.spin or target.source == "none":
                     # a long body turning in place can scrape a wall: a blocked spin turns the other way,
-                    # and when both ways are blocked the initial look-around ends (the planner takes over)
-                    cmd = DiscreteAction.TURN_LEFT if getattr(self.planner, "discrete", True) else VelocityCommand(0.0, self.robot.embodiment.w_max * 0.5 * spin_dir)
+                    # and when both ways are blocked the initial look-around ends (the planner takes over).
+                    # A velocity planner checks the turn against the scan first (spin_command), so that
+                    # the robot turns away before it scrapes rather than after.
+                    if getattr(self.planner, "discrete", True):
+                        cmd = DiscreteAction.TURN_LEFT
+                    else:
+                        cmd = self._spin(obs, self.robot.embodiment.w_max * 0.5 * spin_dir)
+                        if cmd is None:
+                            spin_dir, spin_blocked = -spin_dir, spin_blocked + 1
+                            cmd = self._spin(obs, self.robot.embodiment.w_max * 0.5 * spin_dir)
+                            if cmd is None:
+                                spin_blocked += 1
+                                cmd = VelocityCommand(0.0, 0.0)
                     status, path_distance = "ok", None
                 else:
                     if hasattr(self.planner, "goal_radius"):
@@ -341,6 +353,11 @@ class Navigator:
         status = "canceled" if end_reason == "canceled" else ("succeeded" if result.success else "failed")
         self._publish(MissionStatusData(status=status, message=result.failure_cause or end_reason))
         return outcome, result
+
+    def _spin(self, obs: Observation, w: float) -> VelocityCommand | None:
+        """The look-around's turn at ``w`` from a velocity planner, None if it would scrape."""
+        check = getattr(self.planner, "spin_command", None)
+        return check(obs, w) if check is not None else VelocityCommand(0.0, w)
 
     def _act(self, cmd) -> ActResult:
         res = self.robot.act(cmd)

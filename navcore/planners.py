@@ -30,7 +30,7 @@ from navcore.cerebrum.config import PlannerConfig
 from navcore.cerebrum.frontiers import disk_mask, distance_field, traversable_grid
 from navcore.cerebrum.spatial import inflation_radius
 from navcore.embodiment import Embodiment
-from navcore.types import Command, DiscreteAction, Observation, wrap_angle
+from navcore.types import Command, DiscreteAction, Observation, VelocityCommand, wrap_angle
 
 
 class PlannerError(RuntimeError):
@@ -250,6 +250,11 @@ class SubgoalPlanner:
     @goal_radius.setter
     def goal_radius(self, r: float) -> None:
         self.fmm.goal_radius = r
+
+    def spin_command(self, observation: Observation, w: float):
+        """The inner planner's safe turn in place (None when the footprint would scrape), else ``(0, w)``."""
+        inner = getattr(self.inner, "spin_command", None)
+        return inner(observation, w) if inner is not None else VelocityCommand(0.0, w)
 
     def plan(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap | None) -> Command:
         sub = target_xy if bev_map is None else self.fmm.subgoal(observation, target_xy, bev_map, self.subgoal_distance)

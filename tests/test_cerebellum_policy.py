@@ -338,3 +338,20 @@ def test_world_reverses_only_bodies_that_may():
     w.vel[:] = 0.0
     cmd = w.limit_command(np.array([[-1.0, 0.0], [-1.0, 0.0]]))
     np.testing.assert_allclose(cmd[:, 0], [0.0, -0.1])  # forward only; reverse within a_v * dt
+
+
+def test_spin_command_refuses_a_turn_that_would_sweep_a_corner_into_the_scan(weights):
+    from navcore.planners import SubgoalPlanner
+
+    go2 = PRESETS["go2"]  # 0.70 x 0.31 m: its corners sweep a 0.39 m circle
+    wall = _wedge(go2)  # just beyond the margin ahead of the nose: any turn sweeps a corner into it
+    for planner in (DRLPlanner(go2, weights[2]), DWAPlanner(go2)):
+        assert planner.spin_command(_obs(wall), 0.6) is None
+        assert planner.spin_command(_obs(wall), -0.6) is None
+        turn = planner.spin_command(_obs(_wall_ahead(2.0)), 0.6)  # room to turn: a turn within the limits
+        assert turn is not None and turn.v == 0.0 and 0.0 < turn.w <= 0.6
+    disc = PRESETS["habitat"]  # a disc turns in place whatever is around it
+    near = _wall_ahead(disc.width / 2 + 0.03)
+    assert DWAPlanner(disc).spin_command(_obs(near), 0.5) is not None
+    # the navigator reaches it through the sub-goal wrapper
+    assert SubgoalPlanner(DWAPlanner(go2), go2).spin_command(_obs(wall), 0.6) is None

@@ -83,6 +83,19 @@ class _Base:
         # brake within the acceleration limits; ``stop=True`` is the navigator's call (it ends the episode)
         return self._finish(np.zeros(2), vel)
 
+    def spin_command(self, observation: Observation, w: float) -> VelocityCommand | None:
+        """A turn in place at ``w`` (the navigator's look-around), or None when the footprint would come
+        within the safety filter's margin of the scan doing it (a rectangle's corners sweep; a disc's do
+        not), so that the caller turns the other way instead of scraping the wall."""
+        if getattr(self, "_spin_shield", None) is None:
+            self._spin_shield = SafetyShield(self.dims, self.limits, self.cfg.dt, disc=self.disc)
+        vel = np.asarray(observation.velocity, dtype=np.float64)
+        desired = np.array([0.0, float(w)])
+        safe = self._spin_shield.filter(observation.points, desired, vel, strict=self.disc is None)
+        if safe[1] == 0.0 and w != 0.0:
+            return None
+        return self._finish(safe, vel)
+
 
 class DRLPlanner(_Base):
     """The cerebellum: PointNet + SAC actor, numpy forward pass (one thread, ~0.1-0.2 ms).
