@@ -322,6 +322,10 @@ def test_drl_recovery_backs_out_when_neither_turn_is_free(weights):
     q = DRLPlanner(replace(body, v_min=0.0), weights[2])
     q.command = p.command
     assert all(q.plan(obs, (3.0, 0.5)).v >= 0.0 for _ in range(60)) and q.backups == 0
+    # a forward-looking sensor (a depth band, 120 deg) cannot see behind: no back-up either
+    f = DRLPlanner(replace(body, lidar_fov_deg=120.0), weights[2])
+    f.command = p.command
+    assert all(f.plan(obs, (3.0, 0.5)).v >= 0.0 for _ in range(60)) and f.backups == 0
     # a wall right behind as well: no back-up move is made
     r = DRLPlanner(body, weights[2])
     r.command = p.command

@@ -53,6 +53,7 @@ class PlannerConfig:
     backup_s: float = 1.5
     backup_v: float = 0.2  # m/s
     max_backups: int = 2
+    backup_min_fov_deg: float = 300.0  # a sensor narrower than this cannot see behind the body: no back-up
 
 
 class _Base:
@@ -133,6 +134,8 @@ class DRLPlanner(_Base):
         self._backups = 0  # back-ups in the current recovery
         self._forced_sign: float | None = None  # the recovery turns this way after the other was blocked
         self.backups = 0  # back-ups since construction (for logs and tests)
+        # backing up needs the body's permission and a scan that sees behind it (a forward depth band does not)
+        self.can_back_up = embodiment.v_min < 0.0 and embodiment.lidar_fov_deg >= cfg.backup_min_fov_deg
 
     def reset(self) -> None:
         super().reset()
@@ -194,7 +197,7 @@ class DRLPlanner(_Base):
                     strict = self.disc is None
                     safe = self.shield.filter(observation.points, desired, vel, strict=strict)
                     if safe[1] == 0.0:  # this way round is blocked
-                        if self.embodiment.v_min < 0.0 and self._backups < self.cfg.max_backups:
+                        if self.can_back_up and self._backups < self.cfg.max_backups:
                             # back out, then turn again with a fresh allowance
                             self._backups += 1
                             self.backups += 1
