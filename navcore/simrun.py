@@ -122,9 +122,11 @@ class SimMission:
             start = Pose2D(x, y, float(rng.uniform(-math.pi, math.pi)))
         self.world = World(self.scene, self.body, start, seed=seed)
         self.start_moved_m = 0.0
-        if self.world.collides(start):
-            # episodes are made for the habitat body: a longer or wider one may not fit at the start
-            free = clear_start(self.world, start)
+        if self.world.collides(start) or not can_turn_in_place(self.world, start):
+            # episodes are made for the habitat body: a longer or wider one may not fit at the start, or
+            # fit only at that heading, boxed in (it could neither turn nor drive off): the nearest pose
+            # where it can turn in place, else the nearest where it fits
+            free = clear_start(self.world, start, turnable=True) or clear_start(self.world, start)
             if free is not None:
                 self.start_moved_m = math.hypot(free.x - start.x, free.y - start.y)
                 self.world = World(self.scene, self.body, free, seed=seed)
@@ -230,14 +232,26 @@ class SimMission:
         return result
 
 
-def clear_start(world, start: Pose2D, max_shift: float = 0.6, step: float = 0.05) -> Pose2D | None:
+def can_turn_in_place(world, pose: Pose2D) -> bool:
+    """Whether the body is collision-free at ``pose``'s position for every heading (15 deg steps)."""
+    return all(not world.collides(Pose2D(pose.x, pose.y, pose.yaw + k * math.pi / 12)) for k in range(24))
+
+
+def clear_start(world, start: Pose2D, max_shift: float = 0.6, step: float = 0.05,
+                turnable: bool = False) -> Pose2D | None:
     """The collision-free pose nearest to ``start`` (positions within ``max_shift`` m, any heading,
-    the start's own heading tried first); None if there is none."""
+    the start's own heading tried first; ``turnable``: only positions where the body can turn in place,
+    at the start's heading); None if there is none."""
     yaws = [start.yaw + k * math.pi / 12 * sgn for k in range(13) for sgn in ((1,) if k in (0, 12) else (1, -1))]
     n = int(round(max_shift / step))
     offsets = sorted(((i * step, j * step) for i in range(-n, n + 1) for j in range(-n, n + 1)
                       if math.hypot(i, j) * step <= max_shift), key=lambda o: math.hypot(*o))
     for dx, dy in offsets:
+        if turnable:
+            p = Pose2D(start.x + dx, start.y + dy, start.yaw)
+            if can_turn_in_place(world, p):
+                return p
+            continue
         for yaw in yaws:
             p = Pose2D(start.x + dx, start.y + dy, yaw)
             if not world.collides(p):

@@ -65,3 +65,27 @@ def test_a_body_that_does_not_fit_the_episode_start_is_moved_to_the_nearest_free
     assert not m.world.collides(m.world.pose)
     assert 0.0 < m.start_moved_m <= 0.6  # it did not fit where the habitat body starts
     assert clear_start(m.world, m.world.pose) == m.world.pose  # a free pose is its own nearest free pose
+
+
+def test_a_body_boxed_in_at_the_episode_start_is_moved_where_it_can_turn():
+    from navcore.embodiment import parse_body
+    from navcore.sim.episodes import generate_episodes
+    from navcore.sim.world import World
+    from navcore.simrun import SimMission, can_turn_in_place, clear_start
+    from navcore.types import Goal
+
+    # seed 1001's habitat start: go2 (0.70 x 0.31 m) fits there only turned to one heading, and there it
+    # cannot turn (it used to sit out the episode without moving: 21 bumps, "exploration_exhausted")
+    ep = generate_episodes("objectnav", range(1001, 1002), 1)[0]
+    world = World(ep.scene(), parse_body("go2"), ep.start_pose)
+    fits = clear_start(world, ep.start_pose)
+    assert fits is not None and (fits.x, fits.y) == (ep.start_pose.x, ep.start_pose.y)
+    assert not can_turn_in_place(world, fits)
+    m = SimMission(Goal("category", category=ep.object_category), scene=ep.scene(), robot="go2",
+                   start=ep.start_pose, max_steps=1, publish_maps=False, publish_images=False)
+    assert can_turn_in_place(m.world, m.world.pose)
+    assert 0.0 < m.start_moved_m <= 0.6
+    # the habitat disc turns wherever it fits: its start is never moved for this
+    h = SimMission(Goal("category", category=ep.object_category), scene=ep.scene(), robot="habitat",
+                   start=ep.start_pose, max_steps=1, publish_maps=False, publish_images=False)
+    assert h.start_moved_m == 0.0 and h.world.pose == ep.start_pose
