@@ -14,8 +14,9 @@ the headings one 30 deg turn apart the step that lowers that distance most
 while keeping clearance (see :meth:`FMMFollower.plan`).
 
 The DRL and DWA planners (``navcore.cerebellum.planner``) steer with velocity
-commands toward a sub-goal ``subgoal_distance`` metres along the same FMM
-path, re-chosen every step.
+commands toward a sub-goal on the same FMM path, re-chosen every step: the
+farthest point at most ``subgoal_distance`` metres down it that the robot
+sees, handed on at that distance on its bearing (:meth:`FMMFollower.subgoal`).
 """
 
 from __future__ import annotations
@@ -220,7 +221,7 @@ class FMMFollower:
             wx, wy = grid.to_world(ix, iy)
             if along <= visible_min or grid.line_free(pose.x, pose.y, wx, wy):
                 d = math.hypot(wx - pose.x, wy - pose.y)
-                if 1e-6 < d < distance:
+                if 1e-6 < d < distance and field[iy, ix] > 0:  # not past the goal region
                     wx, wy = pose.x + (wx - pose.x) * distance / d, pose.y + (wy - pose.y) * distance / d
                 return float(wx), float(wy)
         wx, wy = grid.to_world(cx, cy)  # no step down the gradient: the robot's own cell

@@ -65,6 +65,7 @@ class _Base:
         # safety filter and DWA test the disc; the policy still sees its bounding square (trained on rectangles)
         self.disc = embodiment.disc_radius
         self._last = np.zeros(2)
+        self._spin_shield: SafetyShield | None = None  # built on the first spin_command
 
     def reset(self) -> None:
         self._last = np.zeros(2)
@@ -88,7 +89,7 @@ class _Base:
         """A turn in place at ``w`` (the navigator's look-around), or None when the footprint would come
         within the safety filter's margin of the scan doing it (a rectangle's corners sweep; a disc's do
         not), so that the caller turns the other way instead of scraping the wall."""
-        if getattr(self, "_spin_shield", None) is None:
+        if self._spin_shield is None:
             self._spin_shield = SafetyShield(self.dims, self.limits, self.cfg.dt, disc=self.disc)
         vel = np.asarray(observation.velocity, dtype=np.float64)
         desired = np.array([0.0, float(w)])
