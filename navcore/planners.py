@@ -221,7 +221,7 @@ class FMMFollower:
             wx, wy = grid.to_world(ix, iy)
             if along <= visible_min or grid.line_free(pose.x, pose.y, wx, wy):
                 d = math.hypot(wx - pose.x, wy - pose.y)
-                if 1e-6 < d < distance and field[iy, ix] > 0:  # not past the goal region
+                if 1e-6 < d < distance:
                     wx, wy = pose.x + (wx - pose.x) * distance / d, pose.y + (wy - pose.y) * distance / d
                 return float(wx), float(wy)
         wx, wy = grid.to_world(cx, cy)  # no step down the gradient: the robot's own cell
