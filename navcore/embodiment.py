@@ -6,9 +6,11 @@ The body is the paper's rectangle [L_front, L_rear, W] around the drive centre
 
 from __future__ import annotations
 
+import json
 import math
 import re
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
 
 from navcore.types import CameraIntrinsics, CameraSpec
 
@@ -49,8 +51,18 @@ class Embodiment:
         for attr in ("v_max", "w_max", "a_v_max", "a_w_max"):
             if not (getattr(self, attr) > 0 and math.isfinite(getattr(self, attr))):
                 problems.append(f"{attr} must be positive (got {getattr(self, attr)})")
-        if self.v_min > 0:
-            problems.append("v_min must be <= 0")
+        if not (self.v_min <= 0 and math.isfinite(self.v_min)):
+            problems.append(f"v_min must be a speed <= 0 (got {self.v_min})")
+        if not (0 < self.lidar_fov_deg <= 360):
+            problems.append(f"lidar_fov_deg must be in (0, 360] (got {self.lidar_fov_deg})")
+        if not (0 < self.camera_hfov_deg < 180):
+            problems.append(f"camera_hfov_deg must be in (0, 180) (got {self.camera_hfov_deg})")
+        for attr in ("lidar_beams", "image_width", "image_height"):
+            if getattr(self, attr) < 1:
+                problems.append(f"{attr} must be at least 1 (got {getattr(self, attr)})")
+        for attr in ("lidar_range", "lidar_height", "camera_height"):
+            if not (getattr(self, attr) > 0 and math.isfinite(getattr(self, attr))):
+                problems.append(f"{attr} must be positive (got {getattr(self, attr)})")
         if self.l_front + self.l_rear > 5 or self.width > 5:
             problems.append("body larger than 5 m is not a robot we can drive indoors")
         if problems:
@@ -128,23 +140,92 @@ PRESETS: dict[str, Embodiment] = {
 _DIMS = re.compile(r"^\s*(\d+(?:\.\d+)?)\s*[xX]\s*(\d+(?:\.\d+)?)\s*$")
 
 
+def _numeric_fields() -> dict[str, type]:
+    return {f.name: (int if f.type == "int" else float) for f in fields(Embodiment) if f.type in ("float", "int")}
+
+
+def _overrides(text: str, spec: str) -> dict[str, float]:
+    """``v_max=0.5,w_max=1.0`` -> {"v_max": 0.5, "w_max": 1.0}; a clear error for anything else."""
+    known = _numeric_fields()
+    out: dict[str, float] = {}
+    for item in (x.strip() for x in text.split(",")):
+        if not item:
+            continue
+        name, eq, value = (x.strip() for x in item.partition("="))
+        if not eq:
+            raise EmbodimentError(f"bad body {spec!r}: {item!r} is not name=value (e.g. v_max=0.5)")
+        if name not in known:
+            raise EmbodimentError(f"bad body {spec!r}: unknown field {name!r}; use {', '.join(sorted(known))}")
+        try:
+            out[name] = known[name](value)
+        except ValueError:
+            raise EmbodimentError(f"bad body {spec!r}: {name}={value!r} is not a number") from None
+    return out
+
+
+def _from_file(path: str, limits: dict) -> Embodiment:
+    """A body from a JSON file: Embodiment's fields, or ``length`` for a drive centre in the middle."""
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise EmbodimentError(f"body file {path}: no such file") from None
+    except (OSError, ValueError) as exc:
+        raise EmbodimentError(f"body file {path}: not readable JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise EmbodimentError(f"body file {path}: expected a JSON object of body fields")
+    data = dict(data)
+    if "length" in data:
+        length = data.pop("length")
+        if not isinstance(length, (int, float)) or isinstance(length, bool):
+            raise EmbodimentError(f"body file {path}: length must be a number")
+        data.setdefault("l_front", length / 2)
+        data.setdefault("l_rear", length / 2)
+    allowed = {f.name for f in fields(Embodiment)}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise EmbodimentError(f"body file {path}: unknown field(s) {', '.join(unknown)}")
+    numeric = _numeric_fields()
+    for k, v in data.items():
+        if k in numeric and (not isinstance(v, (int, float)) or isinstance(v, bool)):
+            raise EmbodimentError(f"body file {path}: {k} must be a number (got {v!r})")
+    missing = [k for k in ("l_front", "l_rear", "width", "v_max", "w_max", "a_v_max", "a_w_max") if k not in data]
+    if missing:
+        raise EmbodimentError(f"body file {path}: missing {', '.join(missing)}")
+    data.setdefault("name", p.stem)
+    data.update(limits)
+    return Embodiment(**data)
+
+
 def parse_body(spec: str, **limits) -> Embodiment:
-    """A preset name or ``LxW`` in metres (drive centre in the middle, default limits).
+    """A preset name, ``LxW`` in metres (drive centre in the middle, default limits), either followed by
+    ``:field=value,...`` overrides (``0.9x0.6:v_max=0.5,v_min=0``, ``go2:v_max=0.4``), or a JSON file
+    of the body's fields (``robot.json``; ``length`` instead of ``l_front`` / ``l_rear`` puts the drive
+    centre in the middle).
 
     Raises :class:`EmbodimentError` with a clear message on a bad spec.
     """
-    key = spec.strip().lower()
+    text = spec.strip()
+    if text.lower().endswith(".json"):
+        return _from_file(text, limits)
+    base, sep, opts = text.partition(":")
+    over = _overrides(opts, spec) if sep else {}
+    over.update(limits)
+    key = base.strip().lower()
     if key in PRESETS:
-        body = PRESETS[key]
-        return replace(body, **limits) if limits else body
+        if not over:
+            return PRESETS[key]
+        return replace(PRESETS[key], name=text if sep else key, **over)
     m = _DIMS.match(key)
     if not m:
         raise EmbodimentError(
-            f"unknown robot {spec!r}: use one of {', '.join(sorted(PRESETS))} or LxW in metres, e.g. 0.9x0.6"
+            f"unknown robot {spec!r}: use one of {', '.join(sorted(PRESETS))}, LxW in metres (e.g. 0.9x0.6), "
+            "either with :field=value overrides (e.g. 0.9x0.6:v_max=0.5), or a body .json file"
         )
     length, width = float(m.group(1)), float(m.group(2))
     if length <= 0 or width <= 0:
         raise EmbodimentError(f"bad body {spec!r}: length and width must be positive")
-    defaults = dict(v_max=0.8, w_max=1.2, a_v_max=1.0, a_w_max=2.0, v_min=-0.2)  # a slow back-up, like g1
-    defaults.update(limits)
-    return Embodiment(f"{length:g}x{width:g}", length / 2, length / 2, width, kind="generic", **defaults)
+    body = dict(l_front=length / 2, l_rear=length / 2, width=width, kind="generic",
+                v_max=0.8, w_max=1.2, a_v_max=1.0, a_w_max=2.0, v_min=-0.2)  # a slow back-up, like g1
+    body.update(over)
+    return Embodiment(name=f"{length:g}x{width:g}" + (f":{opts.strip()}" if sep else ""), **body)

@@ -1,6 +1,7 @@
 """fsunav cerebellum bench / train from the command line: results JSON, real floor plans, bad input."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -96,3 +97,53 @@ def test_train_resume_without_checkpoint_is_a_clear_error(tmp_path):
                        capture_output=True, text=True, cwd=REPO, timeout=120)
     assert p.returncode == 2
     assert "no checkpoint" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_body_limits_on_the_command_line_and_in_a_file(tmp_path):
+    b = parse_body("0.9x0.6:v_max=0.5,w_max=0.9,a_v_max=0.7,a_w_max=1.5,v_min=0")
+    assert (b.l_front, b.l_rear, b.width) == (0.45, 0.45, 0.6)
+    assert (b.v_max, b.w_max, b.a_v_max, b.a_w_max, b.v_min) == (0.5, 0.9, 0.7, 1.5, 0.0)
+    assert parse_body("go2:v_max=0.4").v_max == 0.4 and parse_body("go2").v_max == 0.6  # presets stay put
+    f = tmp_path / "cart.json"
+    f.write_text('{"length": 1.0, "width": 0.5, "v_max": 0.6, "w_max": 1.0, "a_v_max": 0.8, "a_w_max": 1.6, "v_min": 0}')
+    c = parse_body(str(f))
+    assert (c.name, c.l_front, c.l_rear, c.width, c.v_min) == ("cart", 0.5, 0.5, 0.5, 0.0)
+    # a bench run with such a body: no retraining, the JSON carries the limits it drove with
+    out = tmp_path / "b.json"
+    r = runner.invoke(cli, ["cerebellum", "bench", "--planner", "drl", "--robot", "0.9x0.6:v_max=0.5,w_max=0.9",
+                            "--maps", "procedural:3:4", "--episodes", "2", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    d = json.loads(out.read_text())
+    assert d["body"]["v_max"] == 0.5 and d["body"]["w_max"] == 0.9
+
+
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("0.9x0.6:v_max=-1", "v_max must be positive"),
+        ("0.9x0.6:speed=1", "unknown field 'speed'"),
+        ("0.9x0.6:v_max=fast", "is not a number"),
+        ("0.9x0.6:v_max", "is not name=value"),
+        ("go2:v_min=0.3", "v_min must be a speed <= 0"),
+        ("go2:lidar_fov_deg=400", "lidar_fov_deg must be in (0, 360]"),
+        ("missing.json", "no such file"),
+    ],
+)
+def test_bad_body_overrides_are_one_clear_line(tmp_path, spec, message):
+    r = runner.invoke(cli, ["cerebellum", "bench", "--planner", "straight", "--robot", spec, "--episodes", "1",
+                            "--out", str(tmp_path / "x.json")])
+    assert r.exit_code == 2
+    assert message in r.output and "Traceback" not in r.output
+    assert not (tmp_path / "x.json").exists()
+
+
+def test_bad_body_files_are_refused(tmp_path):
+    for text, message in [("[1, 2]", "expected a JSON object"), ("{bad", "not readable JSON"),
+                          ('{"length": 1.0, "width": 0.5}', "missing v_max"),
+                          ('{"length": 1.0, "width": 0.5, "v_max": 1, "w_max": 1, "a_v_max": 1, "a_w_max": 1, "wheels": 4}',
+                           "unknown field(s) wheels"),
+                          ('{"length": "long", "width": 0.5}', "length must be a number")]:
+        f = tmp_path / "body.json"
+        f.write_text(text)
+        with pytest.raises(EmbodimentError, match=re.escape(message)):
+            parse_body(str(f))

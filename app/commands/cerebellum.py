@@ -60,7 +60,7 @@ def train_command(
 @app.command("bench")
 def bench_command(
     planner: str = typer.Option("drl", "--planner", help="drl | dwa | straight | teacher (privileged reference: reads the true map)"),
-    robot: str = typer.Option("go2", "--robot", help="g1 | go2 | wheeled | LxW in metres, e.g. 0.9x0.6"),
+    robot: str = typer.Option("go2", "--robot", help="g1 | go2 | wheeled | LxW in metres (e.g. 0.9x0.6), optionally :field=value,... (e.g. 0.9x0.6:v_max=0.5,v_min=0), or a body .json"),
     maps: str = typer.Option("procedural:0:20", "--maps", help="procedural:A:B (held-out seeds), house:A:B (simulator houses) or rosmap:PATH.yaml"),
     episodes: int = typer.Option(50, "--episodes", help="Episodes in total."),
     dynamic: bool = typer.Option(False, "--dynamic", help="People cross the robot's path."),

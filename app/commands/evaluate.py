@@ -26,7 +26,7 @@ def eval_command(
     vlm_url: str | None = typer.Option(None, "--vlm-url", help="server URL for ollama / openai"),
     ablation: str = typer.Option("none", "--ablation", help="none | frontier_only | no_waypoints | single_stage | no_cooldown"),
     planner: str = typer.Option("fmm", "--planner", help="fmm | drl | dwa"),
-    robot: str = typer.Option("habitat", "--robot", help="habitat | go2 | g1 | wheeled | LxW"),
+    robot: str = typer.Option("habitat", "--robot", help="habitat | go2 | g1 | wheeled | LxW, optionally :field=value,... (e.g. go2:v_max=0.4), or a body .json"),
     max_steps: int | None = typer.Option(None, "--max-steps", help="override the episodes' step limit (500)"),
     cooldown: str | None = typer.Option(None, "--cooldown", help="T_LONG:T_SHORT steps of the adaptive cooldown (default 3:1)"),
     workers: int = typer.Option(1, "--workers", help="processes running episodes in parallel"),

@@ -30,7 +30,7 @@ def serve_command(
     vlm_model: Annotated[str | None, typer.Option(help="model name for ollama/openai, e.g. qwen3-vl:32b")] = None,
     vlm_url: Annotated[str | None, typer.Option(help="server URL for ollama/openai")] = None,
     vlm_preset: Annotated[str | None, typer.Option(help="simulated VLM preset: perfect | default | hard")] = None,
-    robot: Annotated[str | None, typer.Option(help="habitat | go2 | g1 | wheeled | LxW in metres")] = None,
+    robot: Annotated[str | None, typer.Option(help="habitat | go2 | g1 | wheeled | LxW in metres, optionally :field=value,..., or a body .json")] = None,
     planner: Annotated[str | None, typer.Option(help="fmm | drl")] = None,
     source: Annotated[str | None, typer.Option(help="sim (embedded simulator) | scripted (demo events)")] = None,
     max_steps: Annotated[int | None, typer.Option(help="default step limit per mission")] = None,

@@ -231,7 +231,8 @@ def summarise(planner: str, body: Embodiment, maps: str, dynamic: bool, rows: li
     return {
         "planner": planner,
         "robot": body.name,
-        "body": {k: v for k, v in asdict(body).items() if k in ("l_front", "l_rear", "width", "v_max", "w_max", "a_v_max", "a_w_max")},
+        "body": {k: v for k, v in asdict(body).items()
+                 if k in ("l_front", "l_rear", "width", "v_max", "w_max", "a_v_max", "a_w_max", "v_min")},
         "maps": maps,
         "dynamic": dynamic,
         "episodes": len(rows),
