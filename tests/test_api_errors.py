@@ -64,8 +64,11 @@ def test_other_bad_mission_fields(client):
     assert_problem(post_mission(client, {"goal": goal, "scene_file": "/tmp/x.json"}), 422, "scene_file")
     assert_problem(client.post("/api/v1/missions", content=b"{not json", headers={"content-type": "application/json"}), 422)
     assert_problem(post_mission(client, {}), 422, "goal")
-    # a custom body given as LxW metres is fine
+    assert_problem(post_mission(client, {"goal": goal, "robot": "cart.json"}), 422, "file path")
+    assert_problem(post_mission(client, {"goal": goal, "robot": "0.9x0.6:v_max=-1"}), 422, "v_max must be positive")
+    # a custom body given as LxW metres is fine, with limits too
     assert post_mission(client, {"goal": goal, "robot": "0.9x0.6", "max_steps": 3}).status_code == 202
+    assert post_mission(client, {"goal": goal, "robot": "0.9x0.6:v_max=0.5,v_min=0", "max_steps": 3}).status_code == 202
 
 
 def test_oversized_bodies_are_refused_before_they_are_read(client):

@@ -75,7 +75,9 @@ class SceneIn(Strict):
 class MissionCreate(Strict):
     goal: GoalIn
     scene: SceneIn | None = None
-    robot: str | None = Field(None, max_length=40, description="a preset (habitat, go2, g1, wheeled) or LxW in metres")
+    robot: str | None = Field(None, max_length=160, description=(
+        "a preset (habitat, go2, g1, wheeled) or LxW in metres, either optionally with :field=value,... limits "
+        "(e.g. 0.9x0.6:v_max=0.5,v_min=0)"))
     planner: Literal["fmm", "drl"] | None = None
     max_steps: int | None = Field(None, ge=1, le=5000)
     vlm_preset: Literal["perfect", "default", "hard"] | None = Field(
