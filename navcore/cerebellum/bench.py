@@ -115,7 +115,7 @@ def episode_rng(seed: int, k: int) -> np.random.Generator:
 def episode_spec(grids: list[GridMap], body: Embodiment, k: int, dynamic: bool) -> EpisodeSpec:
     """Bench episode ``k``'s map (map k; the next one when no start/goal pair fits there) and settings."""
     return EpisodeSpec(grids[k % len(grids)], _body_array(body), BENCH_STAGE, 0, dynamic, STAGES[BENCH_STAGE].people,
-                       360.0, False, SUBGOAL_AHEAD, min(body.v_min, 0.0), visible_subgoal=True)
+                       360.0, False, SUBGOAL_AHEAD, body.v_min, visible_subgoal=True)
 
 
 def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool = False,

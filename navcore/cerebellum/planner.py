@@ -65,7 +65,7 @@ class _Base:
         # safety filter and DWA test the disc; the policy still sees its bounding square (trained on rectangles)
         self.disc = embodiment.disc_radius
         self._last = np.zeros(2)
-        self._spin_shield: SafetyShield | None = None  # built on the first spin_command
+        self._spin_shield: SafetyShield | None = None  # checks spin_command's turns; built on first use
 
     def reset(self) -> None:
         self._last = np.zeros(2)
@@ -122,8 +122,8 @@ class DRLPlanner(_Base):
         if not path.is_file():
             raise FileNotFoundError(f"no cerebellum weights at {path}; train with `fsunav cerebellum train`")
         self.policy = NumpyPolicy(path)
-        self.shield = (SafetyShield(self.dims, self.limits, cfg.dt, disc=self.disc, v_min=min(embodiment.v_min, 0.0))
-                       if shield else None)
+        self.shield = SafetyShield(self.dims, self.limits, cfg.dt, disc=self.disc, v_min=embodiment.v_min) if shield else None
+        self._spin_shield = self.shield  # the look-around's turns are checked by the same filter
         self.recover = shield  # the recovery turn comes with the shield (it is what keeps the turn safe)
         self.recoveries = 0
         self._poses: list[tuple[float, float, float]] = []
