@@ -147,3 +147,19 @@ def test_bad_body_files_are_refused(tmp_path):
         f.write_text(text)
         with pytest.raises(EmbodimentError, match=re.escape(message)):
             parse_body(str(f))
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--teacher-samples", "7"], "bad --teacher-samples"),
+        (["--teacher-samples", "1x9"], "V >= 2 speeds"),
+        (["--teacher-horizon", "0"], "--teacher-horizon and --imitation-lr must be positive"),
+        (["--init", "/nonexistent/policy.npz"], "--init: no weights"),
+    ],
+)
+def test_bad_train_options_are_one_clear_line(tmp_path, args, message):
+    r = runner.invoke(cli, ["cerebellum", "train", "--steps", "10", "--out", str(tmp_path / "run"), *args])
+    assert r.exit_code == 2
+    assert message in r.output and "Traceback" not in r.output
+    assert not (tmp_path / "run").exists()  # nothing written

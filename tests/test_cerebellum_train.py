@@ -92,3 +92,37 @@ def test_dagger_phase_fits_the_teacher_then_hands_over_to_sac(tmp_path):
     log = train(TrainConfig(total_steps=8 * 40, seed=3, imitation_until=8 * 20, **SMALL), tmp_path / "d", quiet=True)
     keys = [set(r) for r in log["rows"]]
     assert any("bc_mse" in k for k in keys) and "q_loss" in keys[-1]
+
+
+def test_fine_tune_starts_from_exported_weights_with_the_configured_teacher(tmp_path):
+    from navcore.cerebellum.policy import NetConfig
+    from navcore.cerebellum.train import teacher_config
+
+    # export a small run's actor, start a second run from it: before any update it acts identically
+    train(TrainConfig(total_steps=8 * 20, seed=2, imitation_until=8 * 20, **SMALL), tmp_path / "a", quiet=True)
+    src = tmp_path / "a" / "policy.npz"
+    cfg = TrainConfig(seed=9, **SMALL)
+    agent = SAC(cfg)
+    from navcore.cerebellum.policy import load_actor
+
+    load_actor(agent.encoder, agent.actor, src)
+    ref = NumpyPolicy(src)
+    rng = np.random.default_rng(4)
+    phi = np.sort(rng.uniform(-np.pi, np.pi, (1, N_SECTORS))).astype(np.float32)
+    d = rng.uniform(0.3, 4.0, (1, N_SECTORS)).astype(np.float32)
+    state = rng.normal(0, 0.5, (1, STATE_DIM)).astype(np.float32)
+    state[0, 9:12] = (0.3, 0.2, 0.25)
+    mine = agent.act({"phi": phi, "d": d, "state": state}, deterministic=True)[0]
+    np.testing.assert_allclose(mine, ref.act(phi[0].astype(np.float64), d[0].astype(np.float64), state[0, 9:12].astype(np.float64),
+                                             state[0].astype(np.float64)), atol=1e-4)
+    # a network of another shape is a clear error
+    small = SAC(TrainConfig(net=NetConfig(point_hidden=16), **SMALL))
+    import pytest
+
+    with pytest.raises(ValueError, match="layer 0"):
+        load_actor(small.encoder, small.actor, src)
+    # the run records where it started, and the teacher options reach the teacher
+    log = train(TrainConfig(total_steps=8 * 10, seed=2, imitation_until=8 * 10, **SMALL), tmp_path / "b", quiet=True, init=src)
+    assert log["init"] == "policy.npz"
+    t = teacher_config(TrainConfig(teacher_horizon=1.0, teacher_w_clearance=0.15, teacher_v_samples=7, teacher_w_samples=17))
+    assert (t.horizon_base, t.w_clearance, t.v_samples, t.w_samples) == (1.0, 0.15, 7, 17)

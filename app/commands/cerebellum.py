@@ -28,7 +28,13 @@ def train_command(
     bc_weight: float | None = typer.Option(None, "--bc-weight", help="Behaviour-cloning weight, held constant (default: 1.0 fading to 0.5)."),
     teacher_envs: float | None = typer.Option(None, "--teacher-envs", help="Share of envs the teacher drives, held constant (default: 0.25 fading to 0.1)."),
     teacher_speed_margin: float = typer.Option(0.0, "--teacher-speed-margin", help="Extra teacher clearance at full speed (m)."),
+    teacher_safety: float = typer.Option(0.04, "--teacher-safety", help="Teacher's minimum footprint clearance (m)."),
+    teacher_horizon: float = typer.Option(1.5, "--teacher-horizon", help="Teacher rollout length before its stopping time (s)."),
+    teacher_clearance_weight: float = typer.Option(0.6, "--teacher-clearance-weight", help="Teacher: m of progress traded per m of clearance."),
+    teacher_samples: str = typer.Option("5x9", "--teacher-samples", help="Teacher's target speeds x turn rates, e.g. 7x17."),
     imitate_until: int = typer.Option(0, "--imitate-until", help="DAgger toward the teacher until this env step of the run, then SAC."),
+    imitation_lr: float = typer.Option(3e-4, "--imitation-lr", help="Adam learning rate of the DAgger regression."),
+    init: Path | None = typer.Option(None, "--init", help="Start encoder + actor from an exported policy.npz (a fine-tune; not with --resume)."),
 ) -> None:
     """Train the PointNet + SAC planner with the size curriculum."""
     if steps <= 0 or envs <= 0 or eval_every <= 0 or checkpoint_every <= 0 or window <= 0:
@@ -40,6 +46,18 @@ def train_command(
         fail("--bc-weight and --teacher-speed-margin must be >= 0, --teacher-envs in [0, 1]")
     if imitate_until < 0:
         fail("--imitate-until must be >= 0")
+    if teacher_horizon <= 0 or teacher_clearance_weight < 0 or imitation_lr <= 0 or teacher_safety < 0:
+        fail("--teacher-horizon and --imitation-lr must be positive, --teacher-clearance-weight and --teacher-safety >= 0")
+    try:
+        v_samples, w_samples = (int(x) for x in teacher_samples.lower().split("x"))
+    except ValueError:
+        v_samples = w_samples = 0
+    if v_samples < 2 or w_samples < 3:
+        fail(f"bad --teacher-samples {teacher_samples!r}: use VxW with V >= 2 speeds and W >= 3 turn rates, e.g. 7x17")
+    if init is not None and resume:
+        fail("--init starts a new run from weights; --resume continues OUT's checkpoint: use one")
+    if init is not None and not init.is_file():
+        fail(f"--init: no weights at {init}")
     if imitate_until and not teacher:
         fail("--imitate-until needs the teacher (drop --no-teacher)")
     if resume and not (out / "checkpoint.pt").is_file():
@@ -48,12 +66,17 @@ def train_command(
 
     cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every,
                       promote_at=promote_at, promote_window=window, teacher=teacher,
-                      teacher_speed_margin=teacher_speed_margin, imitation_until=imitate_until)
+                      teacher_safety=teacher_safety, teacher_speed_margin=teacher_speed_margin, teacher_horizon=teacher_horizon,
+                      teacher_w_clearance=teacher_clearance_weight, teacher_v_samples=v_samples, teacher_w_samples=w_samples,
+                      imitation_until=imitate_until, imitation_lr=imitation_lr)
     if bc_weight is not None:
         cfg = replace(cfg, bc_weight=bc_weight, bc_weight_final=bc_weight)
     if teacher_envs is not None:
         cfg = replace(cfg, teacher_envs=teacher_envs, teacher_envs_final=teacher_envs)
-    train(cfg, out, resume=resume)
+    try:
+        train(cfg, out, resume=resume, init=init)
+    except ValueError as exc:  # weights of another network shape
+        fail(str(exc))
     info(f"done: {out / 'policy.npz'}, {out / 'card.json'}, {out / 'learning_curve.png'}")
 
 

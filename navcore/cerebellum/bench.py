@@ -149,10 +149,10 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
     env.rng_for_reset = next_rng
     teacher = None
     if planner == "teacher":
-        from navcore.cerebellum.expert import ExpertConfig, GeodesicExpert
+        from navcore.cerebellum.expert import GeodesicExpert
         from navcore.cerebellum.features import action_to_velocity
 
-        teacher = GeodesicExpert(ExpertConfig(safety=0.04, speed_margin=0.1))  # the shipped run's teacher (card.json)
+        teacher = GeodesicExpert(shipped_teacher(weights))
     planners = [] if teacher else [make_planner(planner, body, weights, dwa, shield) for _ in range(n)]
     try:
         env.reset()
@@ -214,6 +214,21 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
         out["shield_interventions"] = int(sum(p.shield.interventions for p in planners if p.shield is not None))
         out["recoveries"] = int(sum(p.recoveries for p in planners))
     return out
+
+
+def shipped_teacher(weights: Path | None = None):
+    """The teacher the weights were trained toward, from the ``card.json`` beside them (the shipped
+    weights' card by default); the training defaults where a card or a field is missing."""
+    import json
+    from dataclasses import fields
+
+    from navcore.cerebellum.planner import DEFAULT_WEIGHTS
+    from navcore.cerebellum.train import TrainConfig, teacher_config
+
+    card = (Path(weights) if weights else DEFAULT_WEIGHTS).parent / "card.json"
+    saved = json.loads(card.read_text()).get("config", {}) if card.is_file() else {}
+    keys = {f.name for f in fields(TrainConfig) if f.name.startswith("teacher_")}
+    return teacher_config(TrainConfig(**{k: v for k, v in saved.items() if k in keys}))
 
 
 def summarise(planner: str, body: Embodiment, maps: str, dynamic: bool, rows: list[dict], latencies: list[float],

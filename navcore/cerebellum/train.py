@@ -23,7 +23,7 @@ from navcore.cerebellum.curriculum import STAGES, BodyRange, Curriculum
 from navcore.cerebellum.env import EpisodeConfig, NavEnv, Outcome, stage_sampler
 from navcore.cerebellum.features import N_SECTORS, STATE_DIM
 from navcore.cerebellum.maps import MAP_SIZE_CELLS
-from navcore.cerebellum.policy import Actor, NetConfig, PointEncoder, TwinCritic, export_actor
+from navcore.cerebellum.policy import Actor, NetConfig, PointEncoder, TwinCritic, export_actor, load_actor
 
 EVAL_SEED = 7_000_003  # held-out maps: the eval env's own stream, never the trainer's
 
@@ -67,6 +67,10 @@ class TrainConfig:
     teacher_fade_steps: int = 600_000
     teacher_safety: float = 0.04  # m, the teacher's minimum footprint clearance (ExpertConfig.safety)
     teacher_speed_margin: float = 0.0  # m of extra teacher clearance at full speed (ExpertConfig.speed_margin)
+    teacher_horizon: float = 1.5  # s of rollout before its stopping time (ExpertConfig.horizon_base)
+    teacher_w_clearance: float = 0.6  # m of progress per m of clearance (ExpertConfig.w_clearance)
+    teacher_v_samples: int = 5  # target speeds (ExpertConfig.v_samples)
+    teacher_w_samples: int = 9  # target turn rates (ExpertConfig.w_samples)
     # DAgger (Ross et al. 2011, "A Reduction of Imitation Learning and Structured Prediction to No-Regret
     # Online Learning"): until env step ``imitation_until`` the policy drives (its deterministic action plus
     # a little noise; a share of envs follows the teacher), every visited state is labelled by the teacher,
@@ -334,8 +338,17 @@ def write_card(out: Path, cfg: TrainConfig, step: int, wall: float, curriculum: 
     return card
 
 
-def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False) -> dict:
-    """Run (or resume) a training run into ``out``; returns the training log."""
+def teacher_config(cfg: TrainConfig):
+    """The privileged teacher a run trains toward (:class:`navcore.cerebellum.expert.ExpertConfig`)."""
+    from navcore.cerebellum.expert import ExpertConfig
+
+    return ExpertConfig(safety=cfg.teacher_safety, speed_margin=cfg.teacher_speed_margin, horizon_base=cfg.teacher_horizon,
+                        w_clearance=cfg.teacher_w_clearance, v_samples=cfg.teacher_v_samples, w_samples=cfg.teacher_w_samples)
+
+
+def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False, init: Path | None = None) -> dict:
+    """Run (or resume) a training run into ``out``; returns the training log. ``init``: start the encoder
+    and actor from an exported ``policy.npz`` (a fine-tune; the critics start fresh), not with ``resume``."""
     torch.set_num_threads(1)
     torch.manual_seed(cfg.seed)
     out.mkdir(parents=True, exist_ok=True)
@@ -354,6 +367,9 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
         log, step, wall0 = d["log"], d["step"], d["wall"]
         rng.bit_generator.state = d["rng"]
         torch.set_rng_state(d["torch_rng"])
+    elif init is not None:
+        load_actor(agent.encoder, agent.actor, init)
+        log["init"] = str(Path(init).name)
     env = NavEnv(cfg.n_envs, stage_sampler(curriculum, STAGES, BodyRange(), cfg.dynamic_prob, EpisodeConfig(),
                                            map_cells=cfg.map_cells, house_prob=cfg.house_prob),
                  seed=cfg.seed + 2 + step, grid_shape=(cfg.map_cells, cfg.map_cells))
@@ -367,9 +383,9 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
     losses: list[dict] = []
     teacher = None
     if cfg.teacher:
-        from navcore.cerebellum.expert import ExpertConfig, GeodesicExpert
+        from navcore.cerebellum.expert import GeodesicExpert
 
-        teacher = GeodesicExpert(ExpertConfig(safety=cfg.teacher_safety, speed_margin=cfg.teacher_speed_margin))
+        teacher = GeodesicExpert(teacher_config(cfg))
 
     def fade(start: float, final: float) -> float:
         f = min(step / max(cfg.teacher_fade_steps, 1), 1.0)
