@@ -23,7 +23,14 @@ from navcore.cerebellum.curriculum import STAGES, BodyRange, Curriculum
 from navcore.cerebellum.env import EpisodeConfig, NavEnv, Outcome, stage_sampler
 from navcore.cerebellum.features import N_SECTORS, STATE_DIM
 from navcore.cerebellum.maps import MAP_SIZE_CELLS
-from navcore.cerebellum.policy import Actor, NetConfig, PointEncoder, TwinCritic, export_actor, load_actor
+from navcore.cerebellum.policy import (
+    Actor,
+    NetConfig,
+    PointEncoder,
+    TwinCritic,
+    export_actor,
+    load_actor,
+)
 
 EVAL_SEED = 7_000_003  # held-out maps: the eval env's own stream, never the trainer's
 
