@@ -163,3 +163,12 @@ def test_bad_train_options_are_one_clear_line(tmp_path, args, message):
     assert r.exit_code == 2
     assert message in r.output and "Traceback" not in r.output
     assert not (tmp_path / "run").exists()  # nothing written
+
+
+def test_init_from_a_file_that_is_not_exported_weights_is_one_clear_line(tmp_path):
+    bad = tmp_path / "notes.npz"
+    bad.write_text("not weights")
+    r = runner.invoke(cli, ["cerebellum", "train", "--steps", "10", "--out", str(tmp_path / "run"), "--init", str(bad)])
+    assert r.exit_code == 2
+    assert "not an exported policy.npz" in r.output and "Traceback" not in r.output
+    assert not (tmp_path / "run").exists()

@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 import torch
 
 from navcore.cerebellum.curriculum import STAGES, BodyRange, Curriculum
@@ -95,7 +96,7 @@ def test_dagger_phase_fits_the_teacher_then_hands_over_to_sac(tmp_path):
 
 
 def test_fine_tune_starts_from_exported_weights_with_the_configured_teacher(tmp_path):
-    from navcore.cerebellum.policy import NetConfig
+    from navcore.cerebellum.policy import NetConfig, load_actor
     from navcore.cerebellum.train import teacher_config
 
     # export a small run's actor, start a second run from it: before any update it acts identically
@@ -103,8 +104,6 @@ def test_fine_tune_starts_from_exported_weights_with_the_configured_teacher(tmp_
     src = tmp_path / "a" / "policy.npz"
     cfg = TrainConfig(seed=9, **SMALL)
     agent = SAC(cfg)
-    from navcore.cerebellum.policy import load_actor
-
     load_actor(agent.encoder, agent.actor, src)
     ref = NumpyPolicy(src)
     rng = np.random.default_rng(4)
@@ -117,8 +116,6 @@ def test_fine_tune_starts_from_exported_weights_with_the_configured_teacher(tmp_
                                              state[0].astype(np.float64)), atol=1e-4)
     # a network of another shape is a clear error
     small = SAC(TrainConfig(net=NetConfig(point_hidden=16), **SMALL))
-    import pytest
-
     with pytest.raises(ValueError, match="layer 0"):
         load_actor(small.encoder, small.actor, src)
     # the run records where it started, and the teacher options reach the teacher

@@ -73,9 +73,11 @@ def train_command(
         cfg = replace(cfg, bc_weight=bc_weight, bc_weight_final=bc_weight)
     if teacher_envs is not None:
         cfg = replace(cfg, teacher_envs=teacher_envs, teacher_envs_final=teacher_envs)
+    from navcore.cerebellum.policy import WeightsError
+
     try:
         train(cfg, out, resume=resume, init=init)
-    except ValueError as exc:  # weights of another network shape
+    except WeightsError as exc:  # --init: not exported weights, or another network shape
         fail(str(exc))
     info(f"done: {out / 'policy.npz'}, {out / 'card.json'}, {out / 'learning_curve.png'}")
 

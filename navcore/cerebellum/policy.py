@@ -106,19 +106,27 @@ def export_actor(encoder: PointEncoder, actor: Actor, path: Path, cfg: NetConfig
     np.savez(path, **arrays)
 
 
+class WeightsError(ValueError):
+    """An ``.npz`` that is not an exported actor of this network's shape."""
+
+
 def load_actor(encoder: PointEncoder, actor: Actor, path: Path) -> None:
     """The inverse of :func:`export_actor`: load an exported ``.npz`` into a torch encoder and actor of the
     same shape (a fine-tune's starting point); a clear error when the shapes differ."""
     linears = [m for m in encoder.mlp if isinstance(m, nn.Linear)] + [m for m in actor.net if isinstance(m, nn.Linear)]
-    with np.load(path) as z:
-        for k, lin in enumerate(linears):
-            w, b = z[f"W{k}"].T, z[f"b{k}"]
-            if w.shape != tuple(lin.weight.shape) or b.shape != tuple(lin.bias.shape):
-                raise ValueError(f"{path}: layer {k} is {w.shape}, the network's is {tuple(lin.weight.shape)}")
-            with torch.no_grad():
-                lin.weight.copy_(torch.from_numpy(np.ascontiguousarray(w, dtype=np.float32)))
-                lin.bias.copy_(torch.from_numpy(b.astype(np.float32)))
-        beta = float(z["beta"])
+    try:
+        with np.load(path) as z:
+            arrays = [(z[f"W{k}"].T, z[f"b{k}"]) for k in range(len(linears))]
+            beta = float(z["beta"])
+    except (OSError, ValueError, KeyError, AttributeError) as exc:  # not an npz, or not an exported actor
+        raise WeightsError(f"{path}: not an exported policy.npz ({exc})") from None
+    for k, (lin, (w, b)) in enumerate(zip(linears, arrays, strict=True)):  # check every layer before changing any
+        if w.shape != tuple(lin.weight.shape) or b.shape != tuple(lin.bias.shape):
+            raise WeightsError(f"{path}: layer {k} is {w.shape}, the network's is {tuple(lin.weight.shape)}")
+    with torch.no_grad():
+        for lin, (w, b) in zip(linears, arrays, strict=True):
+            lin.weight.copy_(torch.from_numpy(np.ascontiguousarray(w, dtype=np.float32)))
+            lin.bias.copy_(torch.from_numpy(b.astype(np.float32)))
     p = min(max(beta / BETA_MAX, 1e-6), 1 - 1e-6)
     with torch.no_grad():
         encoder.beta_raw.copy_(torch.tensor(math.log(p / (1 - p))))

@@ -358,7 +358,6 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
     and actor from an exported ``policy.npz`` (a fine-tune; the critics start fresh), not with ``resume``."""
     torch.set_num_threads(1)
     torch.manual_seed(cfg.seed)
-    out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(cfg.seed + 1)
     agent = SAC(cfg)
     curriculum = Curriculum(threshold=cfg.promote_at, window=cfg.promote_window)
@@ -375,8 +374,9 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
         rng.bit_generator.state = d["rng"]
         torch.set_rng_state(d["torch_rng"])
     elif init is not None:
-        load_actor(agent.encoder, agent.actor, init)
+        load_actor(agent.encoder, agent.actor, init)  # before anything is written: bad weights change nothing
         log["init"] = str(Path(init).name)
+    out.mkdir(parents=True, exist_ok=True)
     env = NavEnv(cfg.n_envs, stage_sampler(curriculum, STAGES, BodyRange(), cfg.dynamic_prob, EpisodeConfig(),
                                            map_cells=cfg.map_cells, house_prob=cfg.house_prob),
                  seed=cfg.seed + 2 + step, grid_shape=(cfg.map_cells, cfg.map_cells))
