@@ -156,6 +156,8 @@ def test_bad_body_files_are_refused(tmp_path):
         (["--teacher-samples", "1x9"], "V >= 2 speeds"),
         (["--teacher-horizon", "0"], "--teacher-horizon and --imitation-lr must be positive"),
         (["--init", "/nonexistent/policy.npz"], "--init: no weights"),
+        (["--start-stage", "4"], "--start-stage must be 0-3"),
+        (["--start-stage", "-1"], "--start-stage must be 0-3"),
     ],
 )
 def test_bad_train_options_are_one_clear_line(tmp_path, args, message):

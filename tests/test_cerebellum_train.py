@@ -121,5 +121,10 @@ def test_fine_tune_starts_from_exported_weights_with_the_configured_teacher(tmp_
     # the run records where it started, and the teacher options reach the teacher
     log = train(TrainConfig(total_steps=8 * 10, seed=2, imitation_until=8 * 10, **SMALL), tmp_path / "b", quiet=True, init=src)
     assert log["init"] == "policy.npz"
+    # a fine-tune may start every group on a later curriculum stage; the card records where they ended
+    train(TrainConfig(total_steps=8 * 10, seed=2, start_stage=2, **{**SMALL, "map_cells": 256}), tmp_path / "c", quiet=True, init=src)
+    card = json.loads((tmp_path / "c" / "card.json").read_text())
+    assert all(s >= 2 for s in card["final_stage_per_group"].values())
+    assert card["config"]["start_stage"] == 2
     t = teacher_config(TrainConfig(teacher_horizon=1.0, teacher_w_clearance=0.15, teacher_v_samples=7, teacher_w_samples=17))
     assert (t.horizon_base, t.w_clearance, t.v_samples, t.w_samples) == (1.0, 0.15, 7, 17)

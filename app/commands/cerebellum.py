@@ -23,6 +23,7 @@ def train_command(
     eval_every: int = typer.Option(100_000, "--eval-every", help="Env steps between held-out evaluations."),
     checkpoint_every: int = typer.Option(25_000, "--checkpoint-every", help="Env steps between checkpoints."),
     promote_at: float = typer.Option(0.9, "--promote-at", help="Curriculum: window success rate that promotes a group."),
+    start_stage: int = typer.Option(0, "--start-stage", help="Curriculum: the stage every group starts on (0 = open rooms, 3 = the benchmark's clutter)."),
     window: int = typer.Option(100, "--window", help="Curriculum: episodes per group in the promotion window."),
     teacher: bool = typer.Option(True, "--teacher/--no-teacher", help="Privileged geodesic teacher: behaviour cloning + teacher-driven envs."),
     bc_weight: float | None = typer.Option(None, "--bc-weight", help="Behaviour-cloning weight, held constant (default: 1.0 fading to 0.5)."),
@@ -41,6 +42,10 @@ def train_command(
         fail("--steps, --envs, --eval-every, --checkpoint-every and --window must be positive")
     if not 0.0 < promote_at <= 1.0:
         fail("--promote-at must be in (0, 1]")
+    from navcore.cerebellum.curriculum import STAGES
+
+    if not 0 <= start_stage < len(STAGES):
+        fail(f"--start-stage must be 0-{len(STAGES) - 1}")
     if (bc_weight is not None and bc_weight < 0) or (teacher_envs is not None and not 0.0 <= teacher_envs <= 1.0) \
             or teacher_speed_margin < 0:
         fail("--bc-weight and --teacher-speed-margin must be >= 0, --teacher-envs in [0, 1]")
@@ -65,7 +70,7 @@ def train_command(
     from navcore.cerebellum.train import TrainConfig, train
 
     cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every,
-                      promote_at=promote_at, promote_window=window, teacher=teacher,
+                      promote_at=promote_at, promote_window=window, start_stage=start_stage, teacher=teacher,
                       teacher_safety=teacher_safety, teacher_speed_margin=teacher_speed_margin, teacher_horizon=teacher_horizon,
                       teacher_w_clearance=teacher_clearance_weight, teacher_v_samples=v_samples, teacher_w_samples=w_samples,
                       imitation_until=imitate_until, imitation_lr=imitation_lr)

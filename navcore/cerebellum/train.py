@@ -53,6 +53,7 @@ class TrainConfig:
     house_prob: float = 0.25  # from stage 1 on, share of maps cut from the simulator's houses (TRAIN_HOUSE_SEEDS)
     promote_at: float = 0.9  # curriculum: success over the window that promotes a group (the paper's example)
     promote_window: int = 100  # curriculum: episodes per group in that window
+    start_stage: int = 0  # curriculum: every group's first stage (a fine-tune may start on the harder maps)
     # Promotion counts static episodes only: people here walk into the robot, so even the privileged
     # teacher collides in 30-50 % of the dynamic episodes of stages 1-3 and a 0.9 bar could never be met.
     promote_on_static: bool = True
@@ -361,6 +362,7 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
     rng = np.random.default_rng(cfg.seed + 1)
     agent = SAC(cfg)
     curriculum = Curriculum(threshold=cfg.promote_at, window=cfg.promote_window)
+    curriculum.stage = [cfg.start_stage] * curriculum.n_groups  # a resume restores the saved stages below
     log: dict = {"rows": [], "evals": [], "updates": []}
     step, wall0 = 0, 0.0
     ckpt = out / "checkpoint.pt"
