@@ -157,6 +157,7 @@ def test_bad_body_files_are_refused(tmp_path):
         (["--teacher-horizon", "0"], "--teacher-horizon and --imitation-lr must be positive"),
         (["--init", "/nonexistent/policy.npz"], "--init: no weights"),
         (["--start-stage", "4"], "--start-stage must be 0-3"),
+        (["--shield-in-loop"], "--shield-in-loop applies to the DAgger phase"),
         (["--start-stage", "-1"], "--start-stage must be 0-3"),
     ],
 )

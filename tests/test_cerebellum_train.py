@@ -95,6 +95,36 @@ def test_dagger_phase_fits_the_teacher_then_hands_over_to_sac(tmp_path):
     assert any("bc_mse" in k for k in keys) and "q_loss" in keys[-1]
 
 
+def test_shield_in_the_loop_only_slows_the_policy_driven_envs(tmp_path):
+    from navcore.cerebellum.features import action_to_velocity
+    from navcore.cerebellum.train import shielded
+
+    curriculum = Curriculum()
+    curriculum.stage = [3] * curriculum.n_groups  # cluttered maps: robots driving straight ahead soon meet a wall
+
+    def run(filtered: bool) -> int:
+        env = NavEnv(16, stage_sampler(curriculum, STAGES, BodyRange(), 0.0), seed=3, grid_shape=(256, 256))
+        env.reset()
+        full = np.tile(np.array([[1.0, 0.0]], np.float32), (16, 1))  # everyone full speed straight ahead
+        collisions = 0
+        for _ in range(60):
+            raw = action_to_velocity(full, env.world.limits)
+            out = shielded(env, full, first=4) if filtered else raw
+            np.testing.assert_array_equal(out[:4], raw[:4])  # the teacher-driven envs are left alone
+            assert (out[:, 0] <= raw[:, 0] + 1e-12).all() and (np.abs(out[:, 1]) <= np.abs(raw[:, 1]) + 1e-12).all()
+            *_, outcomes = env.step_velocity(out)
+            collisions += sum(o.collision for o in outcomes if o.env >= 4)
+        return collisions
+
+    # the filter works from the noisy scan while collisions are judged on the true map, so it is not a
+    # guarantee in training; it still removes most of them
+    unfiltered, filtered = run(False), run(True)
+    assert unfiltered >= 8 and filtered <= unfiltered // 2, (unfiltered, filtered)
+    # a DAgger run through the filter trains and records the option on its card
+    train(TrainConfig(total_steps=8 * 10, seed=2, imitation_until=8 * 10, shield_in_loop=True, **SMALL), tmp_path / "s", quiet=True)
+    assert json.loads((tmp_path / "s" / "card.json").read_text())["config"]["shield_in_loop"] is True
+
+
 def test_fine_tune_starts_from_exported_weights_with_the_configured_teacher(tmp_path):
     from navcore.cerebellum.policy import NetConfig, load_actor
     from navcore.cerebellum.train import teacher_config

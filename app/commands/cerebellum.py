@@ -35,6 +35,7 @@ def train_command(
     teacher_samples: str = typer.Option("5x9", "--teacher-samples", help="Teacher's target speeds x turn rates, e.g. 7x17."),
     imitate_until: int = typer.Option(0, "--imitate-until", help="DAgger toward the teacher until this env step of the run, then SAC."),
     imitation_lr: float = typer.Option(3e-4, "--imitation-lr", help="Adam learning rate of the DAgger regression."),
+    shield_in_loop: bool = typer.Option(False, "--shield-in-loop", help="DAgger through the deployed safety filter: policy-driven envs execute the filtered command."),
     init: Path | None = typer.Option(None, "--init", help="Start encoder + actor from an exported policy.npz (a fine-tune; not with --resume)."),
 ) -> None:
     """Train the PointNet + SAC planner with the size curriculum."""
@@ -65,12 +66,14 @@ def train_command(
         fail(f"--init: no weights at {init}")
     if imitate_until and not teacher:
         fail("--imitate-until needs the teacher (drop --no-teacher)")
+    if shield_in_loop and not imitate_until:
+        fail("--shield-in-loop applies to the DAgger phase: give --imitate-until")
     if resume and not (out / "checkpoint.pt").is_file():
         fail(f"--resume: no checkpoint at {out / 'checkpoint.pt'}")
     from navcore.cerebellum.train import TrainConfig, train
 
     cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every,
-                      promote_at=promote_at, promote_window=window, start_stage=start_stage, teacher=teacher,
+                      promote_at=promote_at, promote_window=window, start_stage=start_stage, shield_in_loop=shield_in_loop, teacher=teacher,
                       teacher_safety=teacher_safety, teacher_speed_margin=teacher_speed_margin, teacher_horizon=teacher_horizon,
                       teacher_w_clearance=teacher_clearance_weight, teacher_v_samples=v_samples, teacher_w_samples=w_samples,
                       imitation_until=imitate_until, imitation_lr=imitation_lr)

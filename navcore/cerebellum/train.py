@@ -21,7 +21,7 @@ from torch import nn
 
 from navcore.cerebellum.curriculum import STAGES, BodyRange, Curriculum
 from navcore.cerebellum.env import EpisodeConfig, NavEnv, Outcome, stage_sampler
-from navcore.cerebellum.features import N_SECTORS, STATE_DIM
+from navcore.cerebellum.features import N_SECTORS, STATE_DIM, action_to_velocity
 from navcore.cerebellum.maps import MAP_SIZE_CELLS
 from navcore.cerebellum.policy import (
     Actor,
@@ -31,6 +31,8 @@ from navcore.cerebellum.policy import (
     export_actor,
     load_actor,
 )
+from navcore.cerebellum.shield import SafetyShield
+from navcore.cerebellum.world import DT
 
 EVAL_SEED = 7_000_003  # held-out maps: the eval env's own stream, never the trainer's
 
@@ -53,6 +55,10 @@ class TrainConfig:
     house_prob: float = 0.25  # from stage 1 on, share of maps cut from the simulator's houses (TRAIN_HOUSE_SEEDS)
     promote_at: float = 0.9  # curriculum: success over the window that promotes a group (the paper's example)
     promote_window: int = 100  # curriculum: episodes per group in that window
+    # DAgger through the deployed safety filter: the policy-driven envs execute the policy's command after
+    # navcore.cerebellum.shield (as DRLPlanner does), so the policy visits, and the teacher labels, the
+    # states the filter leads to (parked a few cm short of an obstacle) instead of only the unfiltered ones
+    shield_in_loop: bool = False
     start_stage: int = 0  # curriculum: every group's first stage (a fine-tune may start on the harder maps)
     # Promotion counts static episodes only: people here walk into the robot, so even the privileged
     # teacher collides in 30-50 % of the dynamic episodes of stages 1-3 and a 0.9 bar could never be met.
@@ -354,6 +360,17 @@ def teacher_config(cfg: TrainConfig):
                         w_clearance=cfg.teacher_w_clearance, v_samples=cfg.teacher_v_samples, w_samples=cfg.teacher_w_samples)
 
 
+def shielded(env: NavEnv, action: np.ndarray, first: int = 0) -> np.ndarray:
+    """Normalised actions -> desired (v, w), envs ``first`` on through the safety filter of the deployed
+    planner (each with its own body and its last scan)."""
+    w = env.world
+    desired = action_to_velocity(action, w.limits)
+    for i in range(first, env.n):
+        shield = SafetyShield(w.body[i, :3], w.limits[i], DT)
+        desired[i] = shield.filter(env.points_xy(i), desired[i], w.vel[i])
+    return desired
+
+
 def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False, init: Path | None = None) -> dict:
     """Run (or resume) a training run into ``out``; returns the training log. ``init``: start the encoder
     and actor from an exported ``policy.npz`` (a fine-tune; the critics start fresh), not with ``resume``."""
@@ -430,7 +447,10 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
         if n_teach:  # the first n_teach envs follow the teacher, with a little exploration noise
             noise = rng.normal(0.0, 0.1, (n_teach, 2)).astype(np.float32)
             action[:n_teach] = np.clip(labels[:n_teach] + noise, -1.0, 1.0)
-        nobs, reward, term, trunc, final_obs, outcomes = env.step(action)
+        if cfg.shield_in_loop and imitating:
+            nobs, reward, term, trunc, final_obs, outcomes = env.step_velocity(shielded(env, action, n_teach))
+        else:
+            nobs, reward, term, trunc, final_obs, outcomes = env.step(action)
         replay.add(obs, action, reward, final_obs, term.astype(np.float32), labels)
         obs = nobs
         step += cfg.n_envs
