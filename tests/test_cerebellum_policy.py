@@ -359,3 +359,36 @@ def test_spin_command_refuses_a_turn_that_would_sweep_a_corner_into_the_scan(wei
     assert DWAPlanner(disc).spin_command(_obs(near), 0.5) is not None
     # the navigator reaches it through the sub-goal wrapper
     assert SubgoalPlanner(DWAPlanner(go2), go2).spin_command(_obs(wall), 0.6) is None
+
+
+def _post_beside_rear_corner(body, gap: float = 0.008, r: float = 0.3) -> np.ndarray:
+    """A round pillar touching the left side just behind the drive centre, ``gap`` from it: inside the
+    shield's margin, so that no turn in place keeps the margin."""
+    a = np.linspace(0, 2 * np.pi, 360, endpoint=False)
+    centre = np.array([-0.05, body.width / 2 + gap + r])
+    return centre + r * np.stack([np.cos(a), np.sin(a)], 1)
+
+
+def test_drl_recovery_gets_out_beside_a_post_where_no_turn_is_free(weights):
+    """Wedged with a pillar at the rear corner (inside the margin), the recovery used to stand still for
+    its whole turn: both turns blocked (the full margin) and the back-up refused (the pillar is behind the
+    drive centre and inside the margin). It now slides out ahead, along the pillar, and never comes
+    closer to it."""
+    from dataclasses import replace
+
+    from navcore.cerebellum.world import point_rect_distance
+
+    for body in (PRESETS["g1"], replace(PRESETS["g1"], v_min=0.0)):
+        pts = _post_beside_rear_corner(body)
+        p = DRLPlanner(body, weights[2])
+        p.command = lambda points, goal, vel, w=body.w_max: np.array([0.0, -w])  # a policy that only turns
+        assert p.shield.filter(pts, np.array([0.0, body.w_max]), np.zeros(2), strict=True)[1] == 0.0
+        assert p.shield.filter(pts, np.array([0.0, -body.w_max]), np.zeros(2), strict=True)[1] == 0.0
+        cmds = [p.plan(_obs(pts), (-3.0, -1.0)) for _ in range(40)]  # the target behind: turn, or back out
+        moved = [c for c in cmds if c.v != 0.0]
+        assert moved and p.recoveries >= 1, body.v_min
+        assert all(c.v > 0.0 for c in moved)  # a back-up may be tried; the pillar refuses it
+        now = point_rect_distance(pts[:, 0], pts[:, 1], *p.dims).min()
+        for c in moved:  # one control period of the command, straight: the post comes no closer
+            d = point_rect_distance(pts[:, 0] - c.v * p.cfg.dt, pts[:, 1], *p.dims).min()
+            assert d >= now - 1e-9

@@ -49,7 +49,8 @@ class PlannerConfig:
     # no room to swing) backs straight out for at most backup_s at backup_v m/s (capped by |v_min|), the
     # scan behind the drive centre keeping the full margin, then turns again with a fresh recovery_s; at
     # most max_backups times per recovery (Nav2's BackUp behaviour). Otherwise, or after that, it turns the
-    # other way for the rest of the recovery.
+    # other way for the rest of the recovery; with that way blocked too (a post beside a corner), it drives
+    # straight ahead for creep_s if the shield lets it (the way a robot wedged beside a post slides out).
     backup_s: float = 1.5
     backup_v: float = 0.2  # m/s
     max_backups: int = 2
@@ -110,8 +111,9 @@ class DRLPlanner(_Base):
     spin recovery plus a drive out): the policy alone can park in front of an
     obstacle it would have to turn away from, and the filter keeps it there.
     When the filter blocks that turn (a corner in front, no room to swing), a
-    body that may reverse backs straight out first (Nav2's BackUp); the
-    policy itself only ever drives forward.
+    body that may reverse backs straight out first (Nav2's BackUp); with both
+    turns and the back-up blocked it creeps straight ahead where the filter
+    allows. The policy itself only ever drives forward.
     ``shield=False`` is the policy alone (the benchmark's ``drl-raw``).
     """
 
@@ -212,6 +214,14 @@ class DRLPlanner(_Base):
                         self._recovery_sign = -self._recovery_sign
                         self._forced_sign = self._recovery_sign
                         safe = self.shield.filter(observation.points, -desired, vel, strict=strict)
+                        if safe[1] == 0.0:  # both ways blocked and no back-up: drive out ahead if that is free
+                            self._recovery_left = 0
+                            self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt))
+                            ahead = self.shield.filter(observation.points, np.array([self.cfg.creep_v * self.limits[0], 0.0]), vel)
+                            if ahead[0] > 0.0:
+                                self._creep_left -= 1
+                                return self._finish(ahead, vel)
+                            self._creep_left = 0
                     desired = safe
                 return self._finish(desired, vel)
         if self._creep_left > 0:
@@ -235,7 +245,9 @@ class DRLPlanner(_Base):
         pts = observation.points
         if self.shield is not None and pts is not None and len(pts):
             # the points behind the drive centre (what a straight back-up approaches) keep the full margin,
-            # even if the robot is inside it at the front; and no point may come closer than it is now
+            # even if the robot is inside it at the front; and no point may come closer than it is now.
+            # (Letting a pillar beside the rear corner stay inside the margin ratchets closer, a millimetre
+            # per step, and the scan is a few cm off the true outline there: 1.2x0.8 hit a wall doing it.)
             rear = pts[np.asarray(pts)[:, 0] < 0.0]
             desired = self.shield.filter(rear, desired, vel, strict=True)
             desired = self.shield.filter(pts, desired, vel)
