@@ -215,13 +215,11 @@ class DRLPlanner(_Base):
                         self._forced_sign = self._recovery_sign
                         safe = self.shield.filter(observation.points, -desired, vel, strict=strict)
                         if safe[1] == 0.0:  # both ways blocked and no back-up: drive out ahead if that is free
-                            self._recovery_left = 0
-                            self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt))
                             ahead = self.shield.filter(observation.points, np.array([self.cfg.creep_v * self.limits[0], 0.0]), vel)
-                            if ahead[0] > 0.0:
-                                self._creep_left -= 1
+                            if ahead[0] > 0.0:  # the recovery ends in its creep; otherwise it waits on
+                                self._recovery_left = 0
+                                self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt)) - 1
                                 return self._finish(ahead, vel)
-                            self._creep_left = 0
                     desired = safe
                 return self._finish(desired, vel)
         if self._creep_left > 0:
