@@ -313,7 +313,7 @@ def test_drl_recovery_backs_out_when_neither_turn_is_free(weights):
     p = DRLPlanner(body, weights[2])
     p.command = lambda points, goal, vel: np.array([body.v_max, 0.0])  # a policy that pushes into the wall
     obs = _obs(_wedge(body))
-    cmds = [p.plan(obs, (3.0, 0.5)) for _ in range(30)]
+    cmds = [p.plan(obs, (3.0, 0.5)) for _ in range(int(round(p.cfg.stall_s / p.cfg.dt)) + 10)]  # stall, 1 s of recovery
     assert all(c.v <= 1e-9 for c in cmds)  # the shield never lets it drive on
     assert p.recoveries == 1 and p.backups == 1
     back = [c for c in cmds if c.v < 0.0]
