@@ -106,6 +106,24 @@ def _episode_seed(episode_id: str) -> int:
     return zlib.crc32(episode_id.encode()) & 0x7FFFFFFF
 
 
+def planner_provenance(planner: str) -> dict[str, Any] | None:
+    """What drove the robot, for the result file: ``drl`` the weights' sha256 and the planner's settings
+    (its recovery included), ``dwa`` the DWA settings; None for the discrete ``fmm`` follower. A row can
+    then be traced to the local planner that produced it (the closed-loop rows move with it)."""
+    key = planner.strip().lower()
+    if key not in ("drl", "dwa"):
+        return None
+    import hashlib
+
+    from navcore.cerebellum.dwa import DWAConfig
+    from navcore.cerebellum.planner import DEFAULT_WEIGHTS, PlannerConfig
+
+    if key == "dwa":
+        return {"dwa_config": asdict(DWAConfig())}
+    sha = hashlib.sha256(DEFAULT_WEIGHTS.read_bytes()).hexdigest()[:16] if DEFAULT_WEIGHTS.is_file() else None
+    return {"weights": DEFAULT_WEIGHTS.name, "weights_sha256": sha, "planner_config": asdict(PlannerConfig())}
+
+
 def summarize(rows: Sequence[dict[str, Any]], opts: EvalOptions) -> dict[str, Any]:
     n = len(rows)
 
@@ -131,6 +149,7 @@ def summarize(rows: Sequence[dict[str, Any]], opts: EvalOptions) -> dict[str, An
         "wrong_object_stops": causes.get("stopped_wrong_object", 0),
         "failure_causes": dict(sorted(causes.items())),
         "options": asdict(opts),
+        "local_planner": planner_provenance(opts.planner),
         "per_episode": list(rows),
     }
 

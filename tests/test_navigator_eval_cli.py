@@ -60,3 +60,21 @@ def test_cooldown_override_reaches_the_rule_layer_and_keeps_runs_apart():
            "failure_cause": ""}
     merged = merge_results([summarize([row], default), summarize([row], swept), summarize([row], swept)])
     assert sorted((r["ablation"], tuple(r["cooldown"] or ())) for r in merged) == [("none", ()), ("none", (5, 2))]
+
+
+def test_result_files_name_the_local_planner_that_drove():
+    import hashlib
+
+    from navcore.cerebellum.planner import DEFAULT_WEIGHTS, PlannerConfig
+    from navcore.evaluate import EvalOptions, merge_results, summarize
+
+    row = {"episode_id": "e", "success": True, "spl": 1.0, "vlm_calls": 4, "collisions": 0, "wall_s": 1.0, "steps": 9,
+           "failure_cause": ""}
+    drl = summarize([row], EvalOptions(task="objectnav", planner="drl"))["local_planner"]
+    assert drl["weights_sha256"] == hashlib.sha256(DEFAULT_WEIGHTS.read_bytes()).hexdigest()[:16]
+    assert drl["planner_config"]["stall_s"] == PlannerConfig().stall_s
+    assert "dwa_config" in summarize([row], EvalOptions(task="objectnav", planner="dwa"))["local_planner"]
+    assert summarize([row], EvalOptions(task="objectnav"))["local_planner"] is None  # the discrete follower
+    # merging runs keeps it
+    merged = merge_results([summarize([row], EvalOptions(task="objectnav", planner="drl"))] * 2)
+    assert merged[0]["local_planner"] == drl
