@@ -29,3 +29,12 @@ def test_drl_planner_drives_a_rectangle_body_to_the_goal_without_scraping(episod
     assert all(abs(v) <= 0.6 + 1e-9 and abs(w) <= 1.2 + 1e-9 for v, w in commands)  # go2's limits
     assert row["collisions"] == 0
     assert row["success"], row
+
+
+def test_the_closed_loop_repeats_exactly_within_a_process(episode):
+    """The same episode twice in one process: every figure identical (no state carried from one episode
+    to the next in the cerebrum, the simulator or the planner; the closed-loop rows are comparable)."""
+    opts = EvalOptions(task="objectnav", planner="drl", robot="habitat", max_steps=120)  # 12 s of driving
+    keys = ("success", "steps", "path_length", "distance_to_goal", "collisions", "vlm_calls", "failure_cause")
+    first, second = (run_episode(episode, opts) for _ in range(2))
+    assert {k: first[k] for k in keys} == {k: second[k] for k in keys}
