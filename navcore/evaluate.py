@@ -113,15 +113,12 @@ def planner_provenance(planner: str) -> dict[str, Any] | None:
     key = planner.strip().lower()
     if key not in ("drl", "dwa"):
         return None
-    import hashlib
-
     from navcore.cerebellum.dwa import DWAConfig
-    from navcore.cerebellum.planner import DEFAULT_WEIGHTS, PlannerConfig
+    from navcore.cerebellum.planner import DEFAULT_WEIGHTS, PlannerConfig, weights_sha256
 
     if key == "dwa":
         return {"dwa_config": asdict(DWAConfig())}
-    sha = hashlib.sha256(DEFAULT_WEIGHTS.read_bytes()).hexdigest()[:16] if DEFAULT_WEIGHTS.is_file() else None
-    return {"weights": DEFAULT_WEIGHTS.name, "weights_sha256": sha, "planner_config": asdict(PlannerConfig())}
+    return {"weights": DEFAULT_WEIGHTS.name, "weights_sha256": weights_sha256(), "planner_config": asdict(PlannerConfig())}
 
 
 def summarize(rows: Sequence[dict[str, Any]], opts: EvalOptions) -> dict[str, Any]:
@@ -294,7 +291,11 @@ def merge_results(results: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
         opts = dict(runs[0]["options"])
         if opts.get("cooldown") is not None:
             opts["cooldown"] = tuple(opts["cooldown"])
-        out.append(summarize(rows, EvalOptions(**opts)))
+        merged = summarize(rows, EvalOptions(**opts))
+        # what drove each run is what its file recorded, not what this code would use now
+        recorded = [r.get("local_planner") for r in runs]
+        merged["local_planner"] = recorded[0] if all(x == recorded[0] for x in recorded) else {"per_run": recorded}
+        out.append(merged)
     return out
 
 

@@ -78,3 +78,8 @@ def test_result_files_name_the_local_planner_that_drove():
     # merging runs keeps it
     merged = merge_results([summarize([row], EvalOptions(task="objectnav", planner="drl"))] * 2)
     assert merged[0]["local_planner"] == drl
+    # an older file's record is kept, not replaced by what this code would use now
+    old = summarize([{**row, "episode_id": "f"}], EvalOptions(task="objectnav", planner="drl"))
+    old["local_planner"] = {**drl, "weights_sha256": "0123456789abcdef"}
+    mixed = merge_results([summarize([row], EvalOptions(task="objectnav", planner="drl")), old])[0]["local_planner"]
+    assert mixed["per_run"][1]["weights_sha256"] == "0123456789abcdef"

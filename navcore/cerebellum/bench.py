@@ -19,7 +19,6 @@ where the path bends in a narrow corridor: planners drive forward only).
 
 from __future__ import annotations
 
-import hashlib
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -239,10 +238,10 @@ def summarise(planner: str, body: Embodiment, maps: str, dynamic: bool, rows: li
     spl = [r["geodesic"] / max(r["path_length"], r["geodesic"]) if r["success"] else 0.0 for r in rows]
     wpath = None
     if planner == "drl":
-        from navcore.cerebellum.planner import DEFAULT_WEIGHTS
+        from navcore.cerebellum.planner import DEFAULT_WEIGHTS, weights_sha256
 
         wp = Path(weights) if weights else DEFAULT_WEIGHTS
-        wpath = {"path": wp.name, "sha256": hashlib.sha256(wp.read_bytes()).hexdigest()[:16]}
+        wpath = {"path": wp.name, "sha256": weights_sha256(wp)}
     return {
         "planner": planner,
         "robot": body.name,

@@ -26,6 +26,15 @@ from navcore.types import Observation, VelocityCommand
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "weights" / "policy.npz"
 
 
+def weights_sha256(path: str | Path | None = None) -> str | None:
+    """First 16 hex digits of the weights file's sha256 (the shipped weights by default; None if absent):
+    what result files record so that a row can be traced to the weights that produced it."""
+    import hashlib
+
+    p = Path(path) if path is not None else DEFAULT_WEIGHTS
+    return hashlib.sha256(p.read_bytes()).hexdigest()[:16] if p.is_file() else None
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     dt: float = DT  # s, the navigator's 10 Hz control period (the policy was trained at it)
