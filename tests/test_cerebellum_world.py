@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from navcore.cerebellum.env import EpisodeSpec, NavEnv
+from navcore.cerebellum.env import EpisodeConfig, EpisodeSpec, NavEnv
 from navcore.cerebellum.maps import GridMap, distance_field
 from navcore.cerebellum.world import BatchWorld, point_rect_distance
 
@@ -80,6 +80,61 @@ def test_episode_has_a_geodesic_path_and_ends_in_success_or_collision():
     assert ends and all(o.success for o in ends)  # an empty room: pure pursuit always arrives
 
 
+def test_bench_subgoal_leads_a_strayed_robot_back_round_not_through_the_wall():
+    """The bench re-descends the goal's geodesic field from the robot each step (the navigator re-plans):
+    a robot that has wandered into the corridor beside its route gets a sub-goal back round the wall's
+    end, where tracking the old route by nearest point put it on the goal's side of the wall."""
+    from navcore.cerebellum.env import descent_successors
+    from navcore.cerebellum.maps import geodesic_from, resample_polyline
+    from navcore.cerebellum.world import sample_edt
+
+    occ = box_room()
+    occ[63:65, :100] = True  # a wall across y = 3.2 m from the left side to x = 5 m: two corridors
+    grid = GridMap(occ, 0.05)
+    body = np.array([0.3, 0.3, 0.2, 0.8, 1.5, 1.5, 3.0])
+    spec = EpisodeSpec(grid, body, 0, 0, False, (0, 0), 360.0, False, 2.5, visible_subgoal=True)
+    subs = {}
+    for replan in (True, False):
+        env = NavEnv(1, lambda i, rng: spec, seed=0, grid_shape=occ.shape, episode=EpisodeConfig(replan_subgoal=replan))
+        env.reset()
+        assert (env._next is not None) == replan
+        goal = np.array([1.0, 1.5])  # in the lower corridor
+        gi, gj = (int(v) for v in grid.world_to_cell(goal[0], goal[1]))
+        geo = geodesic_from(grid, (gi, gj), body[2] + 0.03)
+        env.geo[0], env.goal[0] = geo, goal
+        if replan:
+            env._next[0] = descent_successors(geo)
+        route = resample_polyline(np.array([[4.0, 1.5], [1.0, 1.5]]), 0.25)  # the route's last leg
+        env.path[0, : len(route)], env.path[0, len(route):] = route, route[-1]
+        env.path_n[0], env.path_idx[0] = len(route), 6
+        env.world.pose[0] = (1.5, 4.5, 0.0)  # strayed: in the upper corridor, 3 m from the goal through the wall
+        env._update_subgoal(np.array([0]))
+        subs[replan] = env.subgoal[0].copy()
+        if replan:
+            here = env.world.pose[0, :2]
+            path = env.path[0, : env.path_n[0]]
+            point = path[env._visible_subgoal(np.array([0]), np.array([min(10, env.path_n[0] - 1)]))[0]]
+            line = np.linspace(here, point, 40)  # the path point the carrot is aimed at
+            edt = sample_edt(env.world.edt[:1], env.world.origin[:1], env.world.res, line[None, :, 0], line[None, :, 1])
+            assert (edt > body[2]).all()  # in sight along the body's corridor
+            assert path[:, 0].max() > 5.0 and np.linalg.norm(path[-1] - goal) < 0.1  # round the wall's end
+            # a robot pressed to a wall (centre inside the field's clearance) starts from the nearest cell
+            env.world.pose[0] = (1.5, 3.2 + 0.05 + body[2] + 0.01, 0.0)
+            assert not np.isfinite(env.geo[0][grid.world_to_cell(1.5, 3.2 + 0.05 + body[2] + 0.01)])
+            env._update_subgoal(np.array([0]))
+            assert env.subgoal[0, 1] > 3.3 and env.subgoal[0, 0] > 2.5
+    assert subs[True][1] > 3.3 and subs[True][0] > 3.0  # ahead along the upper corridor, toward its open end
+    assert subs[False][1] < 3.2  # the old rule: the goal's side of the wall
+    # the cell-by-cell successor table follows the same steepest descent as descend_path
+    from navcore.cerebellum.maps import descend_path
+
+    start = grid.world_to_cell(1.5, 4.5)
+    cells = descend_path(geo, (int(start[0]), int(start[1])))
+    succ = descent_successors(geo)
+    flat = cells[:, 0] * occ.shape[1] + cells[:, 1]
+    assert (succ[flat[:-1]] == flat[1:]).all() and succ[flat[-1]] == -1
+
+
 def test_visible_subgoal_stays_in_sight_around_a_corner():
     from dataclasses import replace
 
@@ -94,7 +149,9 @@ def test_visible_subgoal_stays_in_sight_around_a_corner():
     seen = {}
     for visible in (False, True):
         spec = EpisodeSpec(grid, body, 0, 0, False, (0, 0), 360.0, False, 5.0, visible_subgoal=visible)
-        env = NavEnv(1, lambda i, rng, spec=spec: spec, seed=0, grid_shape=occ.shape)
+        # the hand-made route below stands: no re-descent from the robot (tested on its own)
+        env = NavEnv(1, lambda i, rng, spec=spec: spec, seed=0, grid_shape=occ.shape,
+                     episode=EpisodeConfig(replan_subgoal=False))
         env.reset()
         # the route from below the wall, round its end and back above it
         path = resample_polyline(np.array([[2.0, 2.0], [5.0, 2.0], [5.0, 4.5], [2.0, 4.5]]), 0.25)

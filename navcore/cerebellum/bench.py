@@ -265,6 +265,9 @@ def summarise(planner: str, body: Embodiment, maps: str, dynamic: bool, rows: li
         "wall_s": round(wall, 1),
         "seed": seed,
         "subgoal_ahead_m": SUBGOAL_AHEAD,
+        # the path to the goal re-descended from the robot every step (EpisodeConfig.replan_subgoal); result
+        # files without this field followed the start's path by nearest point
+        "subgoal_replan": EpisodeConfig().replan_subgoal,
         "weights": wpath,
         "episode_results": rows,
     }

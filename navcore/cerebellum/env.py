@@ -40,6 +40,22 @@ class RewardConfig:
     collision: float = -10.0
 
 
+def descent_successors(geo: np.ndarray) -> np.ndarray:
+    """Flat index of each cell's steepest-descent 8-neighbour on a geodesic field (-1 where none is lower):
+    :func:`navcore.cerebellum.maps.descend_path`'s step for every cell at once, so that paths from many
+    robots are followed together."""
+    h, w = geo.shape
+    pad = np.pad(geo.astype(np.float64), 1, constant_values=np.inf)
+    nbr = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+    vals = np.stack([pad[1 + di: 1 + di + h, 1 + dj: 1 + dj + w] for di, dj in nbr])
+    k = vals.argmin(axis=0)
+    best = np.take_along_axis(vals, k[None], axis=0)[0]
+    d = np.array(nbr)
+    ii, jj = np.indices((h, w))
+    succ = (ii + d[k, 0]) * w + (jj + d[k, 1])
+    return np.where(best < geo, succ, -1).astype(np.int32).ravel()
+
+
 def extend_carrot(here: np.ndarray, carrot: np.ndarray, distance: np.ndarray | float,
                   grow: np.ndarray | bool = True) -> np.ndarray:
     """``carrot`` (..., 2) moved out to ``distance`` m from ``here`` along the same bearing where it is nearer
@@ -64,6 +80,12 @@ class EpisodeConfig:
     # of the goal it is handed on at the lookahead's distance in its direction (extend_carrot)
     visible_min: float = 1.0
     visible_from: float = 0.4
+    # with a visible sub-goal, the path is re-descended from the robot every step on the goal's geodesic
+    # field (from the nearest cell of it within replan_reach m when the drive centre is closer to a wall
+    # than the field's clearance), as the navigator re-plans (planners.FMMFollower.subgoal): a robot that
+    # has strayed into the next corridor is led back round, not at the goal through the wall between
+    replan_subgoal: bool = True
+    replan_reach: float = 0.3
     direct_prob: float = 0.25  # in open rooms, sometimes the goal itself with no path
     path_spacing: float = 0.25  # m between stored path points
     max_path_points: int = 160  # 40 m of path
@@ -136,6 +158,7 @@ class NavEnv:
         self.lookahead = np.full(e, 2.5)
         self.direct = np.zeros(e, dtype=bool)
         self.visible = np.zeros(e, dtype=bool)
+        self._next: np.ndarray | None = None  # (E, H*W) steepest-descent successor of each cell (-1: none)
         self.specs: list[EpisodeSpec | None] = [None] * e
         self.last_ranges = np.full((e, scan.beams), np.inf)
         # benchmarks set this so episode k is the same whatever the planner and env order
@@ -212,6 +235,10 @@ class NavEnv:
             self.fov[i] = math.radians(spec.fov_deg)
             self.direct[i], self.lookahead[i] = spec.direct, spec.lookahead
             self.visible[i] = spec.visible_subgoal
+            if spec.visible_subgoal and cfg.replan_subgoal:
+                if self._next is None:
+                    self._next = np.full((self.n, geo.size), -1, dtype=np.int32)
+                self._next[i] = descent_successors(geo)
             if spec.dynamic:
                 self._place_people(i, spec, grid)
             self.specs[i] = spec
@@ -260,6 +287,8 @@ class NavEnv:
         """Advance each robot's place on its path; the sub-goal is ``lookahead`` metres further on."""
         if len(envs) == 0:
             return
+        if self.cfg.replan_subgoal and self._next is not None and self.visible[envs].any():
+            self._replan(envs[self.visible[envs]])
         window = 12  # path points (3 m) searched ahead of the last place, so loops don't jump
         idx = self.path_idx[envs][:, None] + np.arange(window)[None]
         idx = np.minimum(idx, (self.path_n[envs] - 1)[:, None])
@@ -278,6 +307,46 @@ class NavEnv:
             self.subgoal[ev] = extend_carrot(here, self.subgoal[ev], self.lookahead[ev], sv < self.path_n[ev] - 1)
         direct = self.direct[envs]
         self.subgoal[envs[direct]] = self.goal[envs[direct]]
+
+    def _replan(self, envs: np.ndarray) -> None:
+        """Each robot's path re-descended from its cell on the goal's geodesic field (the nearest finite cell
+        within ``replan_reach``); a robot with none that near keeps its path."""
+        w = self.world
+        h, wd = w.edt.shape[1:]
+        r = max(1, int(round(self.cfg.replan_reach / w.res)))
+        ci = np.floor((w.pose[envs, 1] - w.origin[envs, 1]) / w.res).astype(np.int64)
+        cj = np.floor((w.pose[envs, 0] - w.origin[envs, 0]) / w.res).astype(np.int64)
+        off = np.arange(-r, r + 1)
+        ii = np.clip(ci[:, None, None] + off[None, :, None], 0, h - 1)
+        jj = np.clip(cj[:, None, None] + off[None, None, :], 0, wd - 1)
+        ii, jj = np.broadcast_arrays(ii, jj)
+        vals = self.geo[envs[:, None, None], ii, jj]
+        near = (off[:, None] ** 2 + off[None, :] ** 2).astype(np.float64)
+        score = np.where(np.isfinite(vals), near[None] + 1e-6 * np.nan_to_num(vals, posinf=0.0), np.inf)
+        k = score.reshape(len(envs), -1).argmin(axis=1)
+        ok = np.isfinite(score.reshape(len(envs), -1)[np.arange(len(envs)), k])
+        if not ok.any():
+            return
+        envs, k = envs[ok], k[ok]
+        cur = ii.reshape(len(ok), -1)[ok, k] * wd + jj.reshape(len(ok), -1)[ok, k]
+        cap = int(self.cfg.max_path_points * self.cfg.path_spacing / w.res) + 1
+        cells = [cur]
+        for _ in range(cap):
+            nxt = self._next[envs, cur]
+            moving = nxt >= 0
+            if not moving.any():
+                break
+            cur = np.where(moving, nxt, cur)
+            cells.append(cur)
+        cells = np.stack(cells, axis=1)  # (e, steps); a finished path repeats its last cell
+        for row, i in enumerate(envs):
+            c = cells[row]
+            c = c[np.concatenate([[True], c[1:] != c[:-1]])]
+            xy = np.stack([w.origin[i, 0] + (c % wd + 0.5) * w.res, w.origin[i, 1] + (c // wd + 0.5) * w.res], axis=1)
+            path = resample_polyline(xy, self.cfg.path_spacing)[: self.cfg.max_path_points]
+            n = len(path)
+            self.path[i, :n], self.path[i, n:] = path, path[-1]
+            self.path_n[i], self.path_idx[i] = n, 0
 
     def _visible_subgoal(self, envs: np.ndarray, sub: np.ndarray) -> np.ndarray:
         """Path index of each robot's farthest point, from its place on the path up to ``sub``, that it sees
