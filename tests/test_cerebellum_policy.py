@@ -392,3 +392,50 @@ def test_drl_recovery_gets_out_beside_a_post_where_no_turn_is_free(weights):
         for c in moved:  # one control period of the command, straight: the post comes no closer
             d = point_rect_distance(pts[:, 0] - c.v * p.cfg.dt, pts[:, 1], *p.dims).min()
             assert d >= now - 1e-9
+
+
+def _pillar(centre, r: float = 0.3) -> np.ndarray:
+    a = np.linspace(0, 2 * np.pi, 360, endpoint=False)
+    return np.asarray(centre) + r * np.stack([np.cos(a), np.sin(a)], 1)
+
+
+def test_drl_recovery_edges_out_of_a_diagonal_wedge_where_everything_else_is_refused(weights):
+    """A pillar just off the front-right corner and one beside the rear of the left side, both inside the
+    shield's margin (a body jammed at an angle in a door): both turns, the straight back-up and the creep
+    are refused, and the recovery used to stand still until the episode timed out. It now takes the slow
+    arcs that gain clearance, then backs up and turns as before; nothing comes closer than at the start."""
+    from dataclasses import replace
+
+    from navcore.cerebellum.planner import PlannerConfig
+    from navcore.cerebellum.world import point_rect_distance
+
+    body = PRESETS["wheeled"]
+    lf, lr, wh, gap = body.l_front, body.l_rear, body.width / 2, 0.008
+    world = np.concatenate([_pillar((lf + gap + 0.3, -wh + 0.1)), _pillar((-lr + 0.12, wh + gap + 0.3))])
+    runs = {}
+    for name, cfg in (("without", PlannerConfig(escape_gain=1.0)), ("with", PlannerConfig())):
+        p = DRLPlanner(body, weights[2], cfg)
+        p.command = lambda points, goal, vel: np.array([0.0, 0.0])  # a policy that has parked
+        pose, vel, dists = np.zeros(3), (0.0, 0.0), []
+        for _ in range(60):
+            c, s_ = math.cos(pose[2]), math.sin(pose[2])
+            rel = world - pose[:2]
+            pts = np.stack([c * rel[:, 0] + s_ * rel[:, 1], -s_ * rel[:, 0] + c * rel[:, 1]], 1)  # robot frame
+            dists.append(point_rect_distance(pts[:, 0], pts[:, 1], *p.dims).min())
+            cmd = p.plan(_obs(pts, *vel, pose=Pose2D(*pose)), (3.0, -1.0))
+            mid = pose[2] + 0.5 * cmd.w * 0.1
+            pose = pose + (cmd.v * 0.1 * math.cos(mid), cmd.v * 0.1 * math.sin(mid), cmd.w * 0.1)
+            vel = (cmd.v, cmd.w)
+        runs[name] = (p, dists)
+        if name == "without":  # the old behaviour: the turns, the back-up and the creep are all refused
+            assert max(dists) - min(dists) < 1e-9 and p.escapes == 0
+    p, dists = runs["with"]
+    assert p.escapes >= 1
+    assert min(dists) >= dists[0] - 1e-9  # never closer than wedged
+    assert max(dists) >= p.cfg.escape_clear and dists[-1] > p.shield.cfg.margin  # out, and turning clear
+    assert np.ptp(dists[-20:]) > 0.0  # still moving, not parked again
+    # a body that may not reverse, or cannot see behind it, only edges out forward
+    for b in (replace(body, v_min=0.0), replace(body, lidar_fov_deg=120.0)):
+        q = DRLPlanner(b, weights[2])
+        arc = q._escape_arc(world, np.zeros(2))
+        assert arc is None or arc[0] > 0.0

@@ -64,6 +64,13 @@ class PlannerConfig:
     backup_v: float = 0.2  # m/s
     max_backups: int = 2
     backup_min_fov_deg: float = 300.0  # a sensor narrower than this cannot see behind the body: no back-up
+    # Wedged (both turns, the back-up and the creep refused: the scan a few mm from the footprint on two
+    # sides), it edges out: each step takes the slow arc (creep_v forward, or backup_v back where the body may reverse,
+    # at +-0.5 or 1 x recovery_w x w_max) whose braking rollout gains the most clearance, if it gains at
+    # least escape_gain m; otherwise it waits as before.
+    escape_gain: float = 0.002
+    escape_s: float = 1.0  # at most this long, and only until the scan is escape_clear m off the footprint;
+    escape_clear: float = 0.05  # then the recovery turns again with a fresh recovery_s
 
 
 class _Base:
@@ -143,9 +150,11 @@ class DRLPlanner(_Base):
         self._escape_yaw: float | None = None  # world heading the recovery turns to, then drives
         self._creep_left = 0
         self._backup_left = 0
+        self._escape_left = 0
         self._backups = 0  # back-ups in the current recovery
         self._forced_sign: float | None = None  # the recovery turns this way after the other was blocked
         self.backups = 0  # back-ups since construction (for logs and tests)
+        self.escapes = 0  # wedged steps spent edging out on an escape arc (likewise)
         # backing up needs the body's permission and a scan that sees behind it (a forward depth band does not)
         self.can_back_up = embodiment.v_min < 0.0 and embodiment.lidar_fov_deg >= cfg.backup_min_fov_deg
 
@@ -155,6 +164,7 @@ class DRLPlanner(_Base):
         self._recovery_left = 0
         self._creep_left = 0
         self._backup_left = 0
+        self._escape_left = 0
 
     def _stalled(self, observation: Observation) -> bool:
         p = observation.pose
@@ -170,11 +180,11 @@ class DRLPlanner(_Base):
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)
         if dist < self.cfg.goal_tolerance:
-            self._recovery_left = self._creep_left = self._backup_left = 0
+            self._recovery_left = self._creep_left = self._backup_left = self._escape_left = 0
             return self._stop(vel)
         stalled = self._stalled(observation) if self.recover else False
         yaw = observation.pose.yaw
-        if stalled and self._recovery_left == 0 and self._creep_left == 0 and self._backup_left == 0:
+        if stalled and self._recovery_left == 0 and self._creep_left == 0 and self._backup_left == 0 and self._escape_left == 0:
             self._recovery_left = int(round(self.cfg.recovery_s / self.cfg.dt))
             self._backups, self._forced_sign = 0, None
             bearing = math.atan2(goal[1], goal[0])
@@ -188,6 +198,12 @@ class DRLPlanner(_Base):
             back = self._backup(observation, vel)
             if back is not None:
                 return self._finish(back, vel)
+        if self._escape_left > 0:
+            self._escape_left -= 1
+            arc = self._escape_arc(observation.points, vel)
+            if arc is not None:
+                return self._finish(arc, vel)
+            self._escape_left = 0
         if self._recovery_left > 0:
             self._recovery_left -= 1
             w = self.cfg.recovery_w * self.limits[1]
@@ -225,10 +241,18 @@ class DRLPlanner(_Base):
                         safe = self.shield.filter(observation.points, -desired, vel, strict=strict)
                         if safe[1] == 0.0:  # both ways blocked and no back-up: drive out ahead if that is free
                             ahead = self.shield.filter(observation.points, np.array([self.cfg.creep_v * self.limits[0], 0.0]), vel)
-                            if ahead[0] > 0.0:  # the recovery ends in its creep; otherwise it waits on
+                            if ahead[0] > 0.0:  # the recovery ends in its creep
                                 self._recovery_left = 0
                                 self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt)) - 1
                                 return self._finish(ahead, vel)
+                            arc = self._escape_arc(observation.points, vel)
+                            if arc is not None:  # wedged: edge out along the arcs that gain clearance,
+                                self.escapes += 1  # then turn again with a fresh allowance
+                                self._escape_left = int(round(self.cfg.escape_s / self.cfg.dt)) - 1
+                                self._recovery_left = int(round(self.cfg.recovery_s / self.cfg.dt))
+                                self._forced_sign = None
+                                return self._finish(arc, vel)
+                            # nothing gains: it waits on
                     desired = safe
                 return self._finish(desired, vel)
         if self._creep_left > 0:
@@ -243,6 +267,30 @@ class DRLPlanner(_Base):
         if self.shield is not None:
             desired = self.shield.filter(observation.points, desired, vel)
         return self._finish(desired, vel)
+
+    def _escape_arc(self, points: np.ndarray | None, vel: np.ndarray) -> np.ndarray | None:
+        """Wedged (both turns, the back-up and the creep refused): the slow arc, forward or (for a body that
+        may reverse and sees behind it) backward, whose braking rollout takes the footprint farthest from the
+        scan, if that is at least ``escape_gain`` farther than it is now; else None. Every step of it moves
+        away from the nearest points, so it cannot ratchet toward a wall the way a not-closer rule can."""
+        if points is None or len(points) == 0 or self.shield is None:
+            return None
+        pts = np.asarray(points, dtype=np.float64)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < self.shield.reach]
+        if len(pts) == 0:
+            return None
+        now = float(self.shield._distance(pts[:, 0], pts[:, 1]).min())
+        if now >= self.cfg.escape_clear:
+            return None
+        speeds = [self.cfg.creep_v * self.limits[0]]
+        if self.can_back_up:
+            speeds.append(-min(self.cfg.backup_v, -self.embodiment.v_min))
+        turns = self.cfg.recovery_w * self.limits[1] * np.array([-1.0, -0.5, 0.5, 1.0])
+        cands = np.array([(v, w) for v in speeds for w in turns])
+        clear = self.shield._clearance(pts, cands, vel)
+        k = int(np.argmax(clear))
+        return cands[k] if clear[k] >= now + self.cfg.escape_gain else None
 
     def _backup(self, observation: Observation, vel: np.ndarray) -> np.ndarray | None:
         """One back-up step's desired (v, 0) through the shield; None (and the back-up ends) when the rear
