@@ -439,27 +439,3 @@ def test_drl_recovery_edges_out_of_a_diagonal_wedge_where_everything_else_is_ref
         q = DRLPlanner(b, weights[2])
         arc = q._escape_arc(world, np.zeros(2))
         assert arc is None or arc[0] > 0.0
-
-
-def test_drl_recovery_starts_when_the_policy_circles_instead_of_getting_stuck(weights):
-    """A policy that circles in front of a door it cannot line up with moves all the time, so it never
-    stalls; a full net turn within loop_s starts the recovery (toward the open heading nearest the target)."""
-    from navcore.cerebellum.planner import PlannerConfig
-
-    body = PRESETS["go2"]
-    for cfg, expect in ((PlannerConfig(loop_turn=float("inf")), 0), (PlannerConfig(), 1)):
-        p = DRLPlanner(body, weights[2], cfg)
-        p.command = lambda points, goal, vel: np.array([0.3, 0.8])  # round and round, 0.375 m radius
-        pose, vel = np.zeros(3), (0.0, 0.0)
-        started = None
-        for k in range(int(cfg.loop_s / cfg.dt)):
-            cmd = p.plan(_obs(room_scan(180), *vel, pose=Pose2D(*pose)), (pose[0] + 3.0, pose[1]))
-            if p.recoveries and started is None:
-                started = k * cfg.dt
-            mid = pose[2] + 0.5 * cmd.w * 0.1
-            pose = pose + (cmd.v * 0.1 * math.cos(mid), cmd.v * 0.1 * math.sin(mid), cmd.w * 0.1)
-            pose[2] = math.remainder(pose[2], 2 * math.pi)  # odometry reports a wrapped heading
-            vel = (cmd.v, cmd.w)
-        assert p.loops == p.recoveries == expect
-        if expect:  # one circle at 0.8 rad/s (after the acceleration ramp) takes about 8 s
-            assert 7.5 < started < 10.0

@@ -69,10 +69,6 @@ class PlannerConfig:
     # at +-0.5 or 1 x recovery_w x w_max) whose braking rollout gains the most clearance, if it gains at
     # least escape_gain m; otherwise it waits as before.
     escape_gain: float = 0.002
-    # Looping: a policy that cannot line up with a narrow door may circle in front of it, moving all the
-    # time (so never stalled). A net turn of loop_turn rad within loop_s starts the same recovery.
-    loop_s: float = 15.0
-    loop_turn: float = 2 * math.pi
     escape_s: float = 1.0  # at most this long, and only until the scan is escape_clear m off the footprint;
     escape_clear: float = 0.05  # then the recovery turns again with a fresh recovery_s
 
@@ -149,9 +145,6 @@ class DRLPlanner(_Base):
         self.recover = shield  # the recovery turn comes with the shield (it is what keeps the turn safe)
         self.recoveries = 0
         self._poses: list[tuple[float, float, float]] = []
-        self._turned: list[float] = []  # cumulative (unwrapped) heading over the last loop_s
-        self.loops = 0  # recoveries started by a loop (for logs and tests)
-        self._loop = False
         self._recovery_left = 0
         self._recovery_sign = 1.0
         self._escape_yaw: float | None = None  # world heading the recovery turns to, then drives
@@ -168,24 +161,13 @@ class DRLPlanner(_Base):
     def reset(self) -> None:
         super().reset()
         self._poses.clear()
-        self._turned.clear()
         self._recovery_left = 0
         self._creep_left = 0
         self._backup_left = 0
         self._escape_left = 0
 
-    def _looped(self) -> bool:
-        """A net turn of at least ``loop_turn`` within the last ``loop_s`` (one full circle)."""
-        t = self._turned
-        if len(t) < 2:
-            return False
-        return t[-1] - min(t) >= self.cfg.loop_turn or max(t) - t[-1] >= self.cfg.loop_turn
-
     def _stalled(self, observation: Observation) -> bool:
         p = observation.pose
-        t = self._turned
-        t.append(p.yaw if not t else t[-1] + math.remainder(p.yaw - t[-1], 2 * math.pi))
-        del t[:-max(2, int(round(self.cfg.loop_s / self.cfg.dt)))]
         self._poses.append((p.x, p.y, p.yaw))
         window = max(2, int(round(self.cfg.stall_s / self.cfg.dt)))
         del self._poses[:-window]
@@ -193,8 +175,7 @@ class DRLPlanner(_Base):
             return False
         x0, y0, _ = self._poses[0]
         yaws = np.unwrap([q[2] for q in self._poses])
-        self._loop = self._looped()
-        return self._loop or math.hypot(p.x - x0, p.y - y0) < self.cfg.stall_distance and np.ptp(yaws) < self.cfg.stall_turn
+        return math.hypot(p.x - x0, p.y - y0) < self.cfg.stall_distance and np.ptp(yaws) < self.cfg.stall_turn
 
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)
@@ -212,9 +193,7 @@ class DRLPlanner(_Base):
             rel = bearing if heading is None else heading
             self._recovery_sign = 1.0 if rel >= 0 else -1.0
             self.recoveries += 1
-            self.loops += int(self._loop)
             self._poses.clear()
-            self._turned.clear()
         if self._backup_left > 0:
             back = self._backup(observation, vel)
             if back is not None:
