@@ -129,7 +129,9 @@ class DRLPlanner(_Base):
     When the filter blocks that turn (a corner in front, no room to swing), a
     body that may reverse backs straight out first (Nav2's BackUp); with both
     turns and the back-up blocked it creeps straight ahead where the filter
-    allows. The policy itself only ever drives forward.
+    allows, and jammed so that the creep is refused too it edges out along the
+    slow arc that gains the most clearance. The policy itself only ever drives
+    forward.
     ``shield=False`` is the policy alone (the benchmark's ``drl-raw``).
     """
 
@@ -154,7 +156,7 @@ class DRLPlanner(_Base):
         self._backups = 0  # back-ups in the current recovery
         self._forced_sign: float | None = None  # the recovery turns this way after the other was blocked
         self.backups = 0  # back-ups since construction (for logs and tests)
-        self.escapes = 0  # wedged steps spent edging out on an escape arc (likewise)
+        self.escapes = 0  # escapes from a wedge started since construction (likewise)
         # backing up needs the body's permission and a scan that sees behind it (a forward depth band does not)
         self.can_back_up = embodiment.v_min < 0.0 and embodiment.lidar_fov_deg >= cfg.backup_min_fov_deg
 
@@ -273,22 +275,19 @@ class DRLPlanner(_Base):
         may reverse and sees behind it) backward, whose braking rollout takes the footprint farthest from the
         scan, if that is at least ``escape_gain`` farther than it is now; else None. Every step of it moves
         away from the nearest points, so it cannot ratchet toward a wall the way a not-closer rule can."""
-        if points is None or len(points) == 0 or self.shield is None:
-            return None
-        pts = np.asarray(points, dtype=np.float64)
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < self.shield.reach]
-        if len(pts) == 0:
-            return None
-        now = float(self.shield._distance(pts[:, 0], pts[:, 1]).min())
-        if now >= self.cfg.escape_clear:
+        if self.shield is None:
             return None
         speeds = [self.cfg.creep_v * self.limits[0]]
         if self.can_back_up:
             speeds.append(-min(self.cfg.backup_v, -self.embodiment.v_min))
         turns = self.cfg.recovery_w * self.limits[1] * np.array([-1.0, -0.5, 0.5, 1.0])
         cands = np.array([(v, w) for v in speeds for w in turns])
-        clear = self.shield._clearance(pts, cands, vel)
+        measured = self.shield.clearances(points, cands, vel)
+        if measured is None:
+            return None
+        now, clear = measured
+        if now >= self.cfg.escape_clear:
+            return None
         k = int(np.argmax(clear))
         return cands[k] if clear[k] >= now + self.cfg.escape_gain else None
 

@@ -80,15 +80,28 @@ class SafetyShield:
             return np.hypot(px, py) - self.disc
         return point_rect_distance(px, py, self.lf, self.lr, self.wh)
 
+    def _nearby(self, points: np.ndarray | None) -> np.ndarray:
+        """The scan's finite points within ``reach`` (the only ones a rollout can meet), (P, 2)."""
+        if points is None or len(points) == 0:
+            return np.zeros((0, 2))
+        pts = np.asarray(points, dtype=np.float64)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        return pts[np.hypot(pts[:, 0], pts[:, 1]) < self.reach]
+
+    def clearances(self, points: np.ndarray | None, cmds: np.ndarray, vel: np.ndarray) -> tuple[float, np.ndarray] | None:
+        """(footprint clearance now, minimum clearance along each (v, w) candidate's braking rollout), or
+        None when no scan point is near enough to matter."""
+        pts = self._nearby(points)
+        if len(pts) == 0:
+            return None
+        now = float(self._distance(pts[:, 0], pts[:, 1]).min())
+        return now, self._clearance(pts, np.asarray(cmds, dtype=np.float64), np.asarray(vel, dtype=np.float64))
+
     def filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray, strict: bool = False) -> np.ndarray:
         """Desired (v, w) -> the fastest candidate whose braking rollout keeps the margin (``strict``: even
         when the robot is already inside it, so that nothing but standing still passes there)."""
         desired = np.asarray(desired, dtype=np.float64)
-        if points is None or len(points) == 0:
-            return desired
-        pts = np.asarray(points, dtype=np.float64)
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < self.reach]
+        pts = self._nearby(points)
         if len(pts) == 0:
             return desired
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
