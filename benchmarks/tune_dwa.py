@@ -2,7 +2,12 @@
 
 Prints one JSON object: every configuration tried and its success / collision /
 time per robot, and the best one by mean success (ties: fewer collisions,
-then shorter time). Run: ``nice .venv/bin/python benchmarks/tune_dwa.py``.
+then shorter time). Run: ``nice .venv/bin/python benchmarks/tune_dwa.py [EPISODES] [--safety]``.
+
+``--safety`` runs the pass made when the training world's scan became exact
+(it had read walls 0-5 cm short, which padded every clearance): the tuned
+weights at a minimum clearance of 1.5, 2 and 3 cm, on all five benchmark
+bodies (results in ``benchmarks/results/dwa_tuning_exact_scan.json``).
 """
 
 from __future__ import annotations
@@ -17,8 +22,10 @@ from navcore.cerebellum.bench import run_bench
 from navcore.cerebellum.dwa import DWAConfig
 
 MAPS = "procedural:1000:1010"
-ROBOTS = ("go2", "0.9x0.6")
-EPISODES = int(sys.argv[1]) if len(sys.argv) > 1 else 10
+ARGS = [a for a in sys.argv[1:] if not a.startswith("--")]
+SAFETY_PASS = "--safety" in sys.argv[1:]
+ROBOTS = ("g1", "go2", "wheeled", "0.5x0.7", "1.2x0.8") if SAFETY_PASS else ("go2", "0.9x0.6")
+EPISODES = int(ARGS[0]) if ARGS else 10
 
 
 def main() -> None:
@@ -26,6 +33,8 @@ def main() -> None:
     # a first pass (8 configs, stopped for CPU time) found safety 0.03 m clearly better than 0.06 m
     # (0.85 vs 0.60 success at no collisions); this pass varies the weights at 0.03 m
     grid = [(0.2, 0.1, 0.03), (0.6, 0.1, 0.03), (0.2, 0.4, 0.03)]
+    if SAFETY_PASS:
+        grid = [(0.6, 0.1, 0.015), (0.6, 0.1, 0.02), (0.6, 0.1, 0.03)]
     for w_clear, w_head, safety in grid:
         cfg = replace(DWAConfig(), w_clearance=w_clear, w_heading=w_head, safety=safety)
         res = {r: run_bench("dwa", r, MAPS, EPISODES, seed=11, dwa=cfg) for r in ROBOTS}

@@ -175,6 +175,27 @@ def test_shield_passes_safe_commands_and_brakes_before_a_wall():
     assert shield.interventions >= 2
 
 
+def test_shield_in_contact_lets_the_body_move_away_but_not_slide_along():
+    """A post 5 mm inside the left side near the front (a scan point in the footprint is contact): driving
+    straight on, which slides the side along it at the same overlap, is refused; an arc that swings the
+    side off it passes. Outside the footprint but inside the margin, sliding along still passes."""
+    from navcore.cerebellum.features import BodyLimits
+    from navcore.cerebellum.shield import SafetyShield
+
+    body = PRESETS["go2"]
+    lim = BodyLimits.from_embodiment(body)
+    shield = SafetyShield(lim.dims, lim.limits, 0.1)
+    post = np.array([[body.l_front - 0.05, body.width / 2 - 0.005]])
+    slow = np.array([0.1, 0.0])
+    assert shield.filter(post, slow, slow)[0] == 0.0
+    away = np.array([0.1, -0.5 * body.w_max])  # the right turn swings the front of the left side outward
+    np.testing.assert_allclose(shield.filter(post, away, slow), away)
+    now, rollout = shield.clearances(post, np.stack([slow, away]), slow)
+    assert now < 0.0 and rollout[0] <= now + 1e-6 < rollout[1]
+    near = post + np.array([0.0, 0.01])  # 5 mm outside the side
+    np.testing.assert_allclose(shield.filter(near, slow, slow), slow)
+
+
 def test_the_habitat_disc_turns_in_place_where_its_bounding_square_could_not():
     from navcore.cerebellum.dwa import DWA
     from navcore.cerebellum.features import BodyLimits

@@ -25,8 +25,37 @@ def test_scan_matches_walls_of_a_square_room():
     ang = w.beam_angles
     # the distance to the inner wall face along each beam
     expect = np.minimum(3.1 / np.maximum(np.abs(np.cos(ang)), 1e-9), 3.1 / np.maximum(np.abs(np.sin(ang)), 1e-9))
-    assert np.median(np.abs(r - expect)) < 0.05
-    assert np.abs(r - expect).max() < 0.15
+    # the hit is finished on the occupied cell's edge: exact to rounding, never beyond the wall
+    assert np.abs(r - expect).max() < 1e-6
+
+
+@pytest.mark.parametrize("exact", [True, False])
+def test_scan_reads_an_oblique_wall_exactly_not_a_cell_short(exact):
+    """From random poses near a straight wall, every beam that meets it reads its true distance; the bare
+    sphere trace (``exact=False``) stops in the last free cell, up to a cell short, more at a slant."""
+    from navcore.cerebellum.world import ScanSpec
+
+    occ = np.zeros((160, 160), bool)
+    occ[:, 120:] = True  # wall face at x = 6.0 m
+    w = BatchWorld(1, occ.shape, 0.05, max_people=1, scan=ScanSpec(exact=exact))
+    w.edt[0] = distance_field(occ, 0.05)
+    rng = np.random.default_rng(3)
+    errors = []
+    for _ in range(40):
+        x, y, yaw = rng.uniform(2.0, 5.8), rng.uniform(2.5, 5.5), rng.uniform(-math.pi, math.pi)
+        w.pose[0] = (x, y, yaw)
+        r, ang = w.scan()[0], yaw + w.beam_angles
+        c = np.cos(ang)
+        truth = np.where(c > 0.3, (6.0 - x) / np.maximum(c, 1e-9), np.inf)  # up to 73 deg off the normal
+        hy = y + truth * np.sin(ang)
+        seen = np.isfinite(truth) & (hy > 0.3) & (hy < 7.7)
+        errors.append(r[seen] - truth[seen])
+    e = np.concatenate(errors)
+    assert e.max() < 1e-6  # never reads through the wall
+    if exact:
+        assert np.abs(e).max() < 1e-6
+    else:
+        assert e.mean() < -0.02 and e.min() < -0.05
 
 
 def test_people_are_seen_and_touch_the_footprint():

@@ -35,6 +35,9 @@ class ShieldConfig:
     sim_dt: float = 0.1  # s between rollout poses
     speed_fractions: tuple[float, ...] = (1.0, 0.7, 0.45, 0.25, 0.1)  # of the desired v, tried in order
     reach: float = 1.0  # m beyond the rollout's travel within which points are checked
+    # a scan point inside the footprint is contact (the scan is exact to the map's cells): then only a
+    # command whose whole rollout gains this much passes, not one that slides along the obstacle
+    contact_gain: float = 0.001
 
 
 class SafetyShield:
@@ -97,6 +100,13 @@ class SafetyShield:
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
         return now, self._clearance(pts, np.asarray(cmds, dtype=np.float64), np.asarray(vel, dtype=np.float64))
 
+    def _need(self, now: float) -> float:
+        """Clearance a non-strict rollout must keep from ``now``: the margin; inside it, not closer; and
+        with a scan point already inside the footprint (contact), only moving away passes."""
+        if now < 0.0:
+            return now + self.cfg.contact_gain
+        return min(self.cfg.margin, now - 1e-3)
+
     def filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray, strict: bool = False) -> np.ndarray:
         """Desired (v, w) -> the fastest candidate whose braking rollout keeps the margin (``strict``: even
         when the robot is already inside it, so that nothing but standing still passes there)."""
@@ -105,7 +115,7 @@ class SafetyShield:
         if len(pts) == 0:
             return desired
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
-        need = self.cfg.margin if strict else min(self.cfg.margin, now - 1e-3)  # inside it: do not get closer
+        need = self.cfg.margin if strict else self._need(now)
         vel = np.asarray(vel, dtype=np.float64)
         if self._clearance(pts, desired[None, :], vel)[0] > need:  # the common case: one rollout
             return desired

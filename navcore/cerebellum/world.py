@@ -4,7 +4,8 @@ Every array has the environment index first. Static obstacles are occupancy
 grids, known through their signed distance field (metres to the nearest
 obstacle surface); people are discs walking back and forth across the room.
 Robots follow unicycle kinematics with acceleration limits. Scans are ray
-casts by sphere tracing on the distance field plus exact ray-disc hits.
+casts by sphere tracing on the distance field, finished exactly on the edge
+of the first occupied cell, plus exact ray-disc hits.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ class ScanSpec:
     range: float = 8.0  # m, same
     iterations: int = 40  # sphere-tracing steps; rays that do not converge end next to a wall
     noise: float = 0.01  # m, range noise (1 sigma) of an indoor 2-D lidar
+    exact: bool = True  # finish each hit on the occupied cell's edge (False: stop in the last free cell, 0-5 cm short)
 
 
 def point_rect_distance(px: np.ndarray, py: np.ndarray, lf: np.ndarray, lr: np.ndarray, wh: np.ndarray) -> np.ndarray:
@@ -56,6 +58,41 @@ def sample_edt(edt: np.ndarray, origin: np.ndarray, res: float, x: np.ndarray, y
     idx = np.arange(e).reshape((e,) + (1,) * (x.ndim - 1))
     vals = edt[idx, np.clip(i, 0, h - 1), np.clip(j, 0, w - 1)]
     return np.where(inside, vals, -1.0)
+
+
+def grid_ray_entry(edt: np.ndarray, grid: np.ndarray, origin: np.ndarray, res: float, x: np.ndarray,
+                   y: np.ndarray, cx: np.ndarray, cy: np.ndarray, start: np.ndarray, max_cells: int = 12) -> np.ndarray:
+    """Where rays enter their first occupied cell (``edt < 0``, or off the grid), walking the cells they cross.
+
+    ``edt`` is (G, H, W); one ray per row of the rest: the index of its grid, its origin x, y, unit direction
+    cx, cy and the range ``start`` where the walk begins (a point in free space); ``origin`` (G, 2). Returns
+    ranges from the ray origin; inf for rays that meet no occupied cell within ``max_cells`` cells.
+    """
+    n, (_, h, w) = len(grid), edt.shape
+    gx = (x + start * cx - origin[grid, 0]) / res  # start point in cell units
+    gy = (y + start * cy - origin[grid, 1]) / res
+    j, i = np.floor(gx).astype(np.int64), np.floor(gy).astype(np.int64)
+    step_j, step_i = np.where(cx >= 0, 1, -1), np.where(cy >= 0, 1, -1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        next_x = np.where(cx > 0, (j + 1 - gx) / cx, np.where(cx < 0, (j - gx) / cx, np.inf)) * res + start
+        next_y = np.where(cy > 0, (i + 1 - gy) / cy, np.where(cy < 0, (i - gy) / cy, np.inf)) * res + start
+        dx = np.where(cx != 0, res / np.abs(cx), np.inf)
+        dy = np.where(cy != 0, res / np.abs(cy), np.inf)
+    entry = start.astype(np.float64).copy()
+    hit = np.full(n, np.inf)
+    for _ in range(max_cells):
+        inside = (i >= 0) & (i < h) & (j >= 0) & (j < w)
+        occupied = ~inside | (edt[grid, np.clip(i, 0, h - 1), np.clip(j, 0, w - 1)] < 0)
+        hit = np.where(np.isinf(hit) & occupied, entry, hit)
+        if np.isfinite(hit).all():
+            break
+        go_x = next_x <= next_y
+        entry = np.where(go_x, next_x, next_y)
+        j = np.where(go_x, j + step_j, j)
+        i = np.where(go_x, i, i + step_i)
+        next_x = np.where(go_x, next_x + dx, next_x)
+        next_y = np.where(go_x, next_y, next_y + dy)
+    return hit
 
 
 class BatchWorld:
@@ -106,17 +143,28 @@ class BatchWorld:
         cx, cy = np.cos(ang), np.sin(ang)
         edt, origin = self.edt[envs], self.origin[envs]
         t = np.zeros_like(ang)
+        t_free = np.zeros_like(ang)  # the last sample known to be in free space
         done = np.zeros(ang.shape, dtype=bool)
         stop = 0.6 * self.res
         for _ in range(sp.iterations):
             d = sample_edt(edt, origin, self.res, x + t * cx, y + t * cy)
             hit = d < stop
             done |= hit
+            t_free = np.where(done, t_free, t)
             # a nearest-cell lookup can be off by ~0.7 cell: step a little less than the distance
             t = np.where(done, t, t + np.maximum(d - 0.7 * self.res, 0.5 * self.res))
             done |= t >= sp.range
             if done.all():
                 break
+        near = t < sp.range
+        if sp.exact and near.any():
+            # sphere tracing stops anywhere in the last free cell (up to a cell short of the wall): walk the
+            # cells from just behind that point and take where the ray enters the first occupied one
+            ii, jj = np.nonzero(near)
+            start = np.maximum(t_free[ii, jj], t[ii, jj] - 2.0 * self.res)
+            exact = grid_ray_entry(edt, ii, origin, self.res, x[ii, 0], y[ii, 0], cx[ii, jj], cy[ii, jj], start)
+            t = t.copy()
+            t[ii, jj] = np.where(np.isfinite(exact), exact, t[ii, jj])  # no cell found: keep the short reading
         ranges = np.where(t < sp.range, t, np.inf)
         # people: exact ray-disc intersection
         if self.p_on[envs].any():
