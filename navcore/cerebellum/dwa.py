@@ -37,7 +37,10 @@ class DWAConfig:
     sim_dt: float = 0.25  # s between rollout poses (12 cm apart at 0.5 m/s, under the footprint sampling)
     horizon_base: float = 1.5  # s, plus each rollout's stopping time
     horizon_max: float = 3.5  # s
-    safety: float = 0.03  # m, minimum admissible clearance (tuned: 0.03 beat 0.06, 0.85 vs 0.60 success)
+    # m, minimum admissible clearance. Tuned: 0.03 beat 0.06 (0.85 vs 0.60 success); with the exact scan
+    # (benchmarks/tune_dwa.py --safety, 5 bodies x 20 episodes) 0.015 got 0.93 success (1 collision),
+    # 0.02 and 0.03 0.89 (none)
+    safety: float = 0.015
     clearance_cap: float = 0.5  # m; more clearance than this earns nothing
     w_progress: float = 1.0
     w_heading: float = 0.1  # tuned over {0.1, 0.4}
