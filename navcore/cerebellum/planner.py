@@ -44,7 +44,9 @@ class PlannerConfig:
     # run along the body's corridor, >= escape_free m), turn in place toward it for at most recovery_s at
     # recovery_w x w_max, then drive it for creep_s at creep_v x v_max; all through the shield. With no
     # open heading: turn toward the target's side (the other way if the shield blocks it). Then the policy.
-    stall_s: float = 1.5  # validation: 2.0 s 0.953 / 0.920 / 0.860 (procedural:1000-1030), 1.5 s 0.960 / 0.927 / 0.873, 1.0 s a collision
+    # validation (procedural:1000-1030), short scan: 2.0 s 0.953 / 0.920 / 0.860, 1.5 s 0.960 / 0.927 / 0.873,
+    # 1.0 s a collision; exact scan + contact rule: 1.5 s 0.973 / 0.953 / 0.920, 1.0 s 0.987 / 0.953 / 0.967
+    stall_s: float = 1.0
     stall_distance: float = 0.1  # m
     stall_turn: float = 0.35  # rad
     recovery_s: float = 2.0
