@@ -302,7 +302,9 @@ def test_shield_rolls_a_reversing_command_out_backwards():
     lim = BodyLimits.from_embodiment(body)
     shield = SafetyShield(lim.dims, lim.limits, 0.1, v_min=body.v_min)
     back = np.array([body.v_min, 0.0])
-    behind = -_wall_ahead(body.l_rear + 0.02)  # a wall 2 cm behind the rear edge
+    # how far the braking rollout of a full reverse from rest travels; a wall behind at the margin plus half that
+    travel = 1.0 - shield._clearance(-_wall_ahead(body.l_rear + 1.0), back[None, :], np.zeros(2))[0]
+    behind = -_wall_ahead(body.l_rear + shield.cfg.margin + 0.5 * travel)
     out = shield.filter(behind, back, np.zeros(2))
     assert back[0] < out[0] < 0.0  # slowed before the wall behind
     assert shield._clearance(behind, out[None, :], np.zeros(2))[0] > shield.cfg.margin
@@ -323,7 +325,9 @@ def test_shield_rolls_a_reversing_command_out_backwards():
 def _wedge(body) -> np.ndarray:
     """A wall just beyond the shield's margin in front of the body: turning either way swings a front
     corner into the margin; open behind."""
-    return _wall_ahead(body.l_front + 0.016, half=1.5, step=0.01)
+    from navcore.cerebellum.shield import ShieldConfig
+
+    return _wall_ahead(body.l_front + ShieldConfig().margin + 0.001, half=1.5, step=0.01)
 
 
 def test_drl_recovery_backs_out_when_neither_turn_is_free(weights):
@@ -428,10 +432,11 @@ def test_drl_recovery_edges_out_of_a_diagonal_wedge_where_everything_else_is_ref
     from dataclasses import replace
 
     from navcore.cerebellum.planner import PlannerConfig
+    from navcore.cerebellum.shield import ShieldConfig
     from navcore.cerebellum.world import point_rect_distance
 
     body = PRESETS["wheeled"]
-    lf, lr, wh, gap = body.l_front, body.l_rear, body.width / 2, 0.008
+    lf, lr, wh, gap = body.l_front, body.l_rear, body.width / 2, ShieldConfig().margin - 0.005
     world = np.concatenate([_pillar((lf + gap + 0.3, -wh + 0.1)), _pillar((-lr + 0.12, wh + gap + 0.3))])
     runs = {}
     for name, cfg in (("without", PlannerConfig(escape_gain=1.0)), ("with", PlannerConfig())):

@@ -7,7 +7,7 @@ rectangular bodies and their acceleration limits. For a desired (v, w), it
 rolls out what the robot would really do: one control period of the
 acceleration-limited command, then a full brake (both v and w) at the body's
 accelerations. If the footprint along that rollout comes closer than
-``margin`` (1.5 cm) to any obstacle point of the current scan, it tries the same turn
+``margin`` (3 cm) to any obstacle point of the current scan, it tries the same turn
 rate at lower speeds, then turning in place, then standing still, and
 returns the first command that keeps the margin. When the robot is already
 closer than the margin, a command passes if it does not bring the footprint
@@ -30,7 +30,12 @@ from navcore.cerebellum.world import accel_limited, point_rect_distance
 
 @dataclass(frozen=True)
 class ShieldConfig:
-    margin: float = 0.015  # m the braking rollout keeps; validation maps: 0.03 -> 0.75 success, 0.015 -> 0.78, 0.008 -> 0.80 with 1 % collisions
+    # m the braking rollout keeps. With the short scan (walls read 0-5 cm near) 0.03 -> 0.75 validation
+    # success, 0.015 -> 0.78, 0.008 -> 0.80 with 1 % collisions. With the exact scan the shortfall no longer
+    # pads it, and a 2 deg lidar leaves gaps of ~2.5 cm at a large body's corners (0.7 m out) that an
+    # obstacle's corner can reach into: 0.015 let a 1.2x0.8 body touch furniture in a house; 0.03
+    # validated the same as 0.015 (procedural:1000-1030)
+    margin: float = 0.03
     extra_time: float = 0.2  # s simulated after the robot has stopped (sensor and actuation lag)
     sim_dt: float = 0.1  # s between rollout poses
     speed_fractions: tuple[float, ...] = (1.0, 0.7, 0.45, 0.25, 0.1)  # of the desired v, tried in order
