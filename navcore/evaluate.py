@@ -115,10 +115,12 @@ def planner_provenance(planner: str) -> dict[str, Any] | None:
         return None
     from navcore.cerebellum.dwa import DWAConfig
     from navcore.cerebellum.planner import DEFAULT_WEIGHTS, PlannerConfig, weights_sha256
+    from navcore.cerebellum.shield import ShieldConfig
 
     if key == "dwa":
         return {"dwa_config": asdict(DWAConfig())}
-    return {"weights": DEFAULT_WEIGHTS.name, "weights_sha256": weights_sha256(), "planner_config": asdict(PlannerConfig())}
+    return {"weights": DEFAULT_WEIGHTS.name, "weights_sha256": weights_sha256(), "planner_config": asdict(PlannerConfig()),
+            "shield_config": asdict(ShieldConfig())}
 
 
 def summarize(rows: Sequence[dict[str, Any]], opts: EvalOptions) -> dict[str, Any]:

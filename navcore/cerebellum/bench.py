@@ -36,7 +36,8 @@ from navcore.cerebellum.maps import (
     load_rosmap,
     procedural_map,
 )
-from navcore.cerebellum.planner import make_planner
+from navcore.cerebellum.planner import PlannerConfig, make_planner
+from navcore.cerebellum.shield import ShieldConfig
 from navcore.cerebellum.world import DT
 from navcore.embodiment import Embodiment, parse_body
 from navcore.types import Observation, Pose2D
@@ -212,6 +213,11 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
         out["shield"] = shield  # the footprint safety filter and stall recovery (navcore.cerebellum.shield)
         out["shield_interventions"] = int(sum(p.shield.interventions for p in planners if p.shield is not None))
         out["recoveries"] = int(sum(p.recoveries for p in planners))
+        if shield:  # the settings that move these rows (files before the exact scan lack them)
+            out["shield_config"] = asdict(ShieldConfig())
+            out["planner_config"] = asdict(PlannerConfig())
+    elif planner == "dwa":
+        out["dwa_config"] = asdict(dwa or DWAConfig())
     return out
 
 

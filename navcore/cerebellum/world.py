@@ -78,7 +78,7 @@ def grid_ray_entry(edt: np.ndarray, grid: np.ndarray, origin: np.ndarray, res: f
         next_y = np.where(cy > 0, (i + 1 - gy) / cy, np.where(cy < 0, (i - gy) / cy, np.inf)) * res + start
         dx = np.where(cx != 0, res / np.abs(cx), np.inf)
         dy = np.where(cy != 0, res / np.abs(cy), np.inf)
-    entry = start.astype(np.float64).copy()
+    entry = start.astype(np.float64)
     hit = np.full(n, np.inf)
     for _ in range(max_cells):
         inside = (i >= 0) & (i < h) & (j >= 0) & (j < w)
@@ -163,7 +163,6 @@ class BatchWorld:
             ii, jj = np.nonzero(near)
             start = np.maximum(t_free[ii, jj], t[ii, jj] - 2.0 * self.res)
             exact = grid_ray_entry(edt, ii, origin, self.res, x[ii, 0], y[ii, 0], cx[ii, jj], cy[ii, jj], start)
-            t = t.copy()
             t[ii, jj] = np.where(np.isfinite(exact), exact, t[ii, jj])  # no cell found: keep the short reading
         ranges = np.where(t < sp.range, t, np.inf)
         # people: exact ray-disc intersection
