@@ -30,14 +30,15 @@ def cell_path(planner: str, robot: str, dynamic: bool, maps: str) -> Path:
 
 
 def run_cell(planner: str, robot: str, dynamic: bool, maps: str, episodes: int, force: bool) -> dict:
-    """``planner`` is drl (with its safety filter), drl-raw (the policy alone), dwa or straight."""
+    """``planner`` is drl (with its safety filter and moving-obstacle guard), drl-raw (the policy alone), dwa
+    (classical), dwa-crowd (DWA with the same moving-obstacle guard) or straight."""
     path = cell_path(planner, robot, dynamic, maps)
     if path.is_file() and not force:
         return json.loads(path.read_text())
-    base = "drl" if planner == "drl-raw" else planner
+    base = {"drl-raw": "drl", "dwa-crowd": "dwa"}.get(planner, planner)
     cmd = ["fsunav", "cerebellum", "bench", "--planner", base, "--robot", robot, "--maps", maps,
            "--episodes", str(episodes), "--out", str(path.relative_to(ROOT))] + (["--dynamic"] if dynamic else []) \
-        + (["--no-shield"] if planner == "drl-raw" else [])
+        + (["--no-shield"] if planner == "drl-raw" else []) + (["--crowd"] if planner == "dwa-crowd" else [])
     OUT.mkdir(parents=True, exist_ok=True)
     subprocess.run([sys.executable, "-m", "app.cli", *cmd[1:]], cwd=ROOT, check=True)
     d = json.loads(path.read_text())
@@ -48,7 +49,7 @@ def run_cell(planner: str, robot: str, dynamic: bool, maps: str, episodes: int, 
 
 def fmt(d: dict) -> str:
     t = d["mean_time_to_goal_s"]
-    name = d["planner"] + ("" if d.get("shield", True) else "-raw")
+    name = d["planner"] + ("" if d.get("shield", True) else "-raw") + ("-crowd" if d["planner"] == "dwa" and d.get("crowd") else "")
     return (f"| {d['robot']} | {name} | {'dynamic' if d['dynamic'] else 'static'} | {d['episodes']} | "
             f"{d['success_rate']:.2f} | {d['collision_rate']:.2f} | {d['timeout_rate']:.2f} | "
             f"{'-' if d.get('success_rate_1m') is None else format(d['success_rate_1m'], '.2f')} | "

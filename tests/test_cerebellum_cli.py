@@ -74,6 +74,7 @@ def test_bench_on_a_real_floor_plan():
         (["--maps", "rosmap:/nonexistent/map.yaml"], "does not exist"),
         (["--maps", "mesh:foo"], "use procedural:A:B, house:A:B or rosmap"),
         (["--episodes", "0"], "--episodes must be positive"),
+        (["--crowd"], "--crowd applies to --planner drl or dwa"),
     ],
 )
 def test_bad_input_is_one_clear_line(tmp_path, args, message):
@@ -81,6 +82,15 @@ def test_bad_input_is_one_clear_line(tmp_path, args, message):
     assert r.exit_code == 2
     assert message in r.output
     assert "Traceback" not in r.output
+
+
+def test_crowd_guard_needs_the_filter_and_is_recorded(tmp_path):
+    r = runner.invoke(cli, ["cerebellum", "bench", "--planner", "drl", "--no-shield", "--crowd", "--episodes", "1",
+                            "--out", str(tmp_path / "x.json")])
+    assert r.exit_code == 2 and "drop --no-shield" in r.output and not (tmp_path / "x.json").exists()
+    d = run_bench("dwa", "go2", "procedural:3:5", 2, dynamic=True, crowd=True)
+    assert d["crowd"] is True and d["crowd_config"]["horizon"] > 0 and d["crowd_interventions"] >= 0
+    assert run_bench("dwa", "go2", "procedural:3:5", 1)["crowd"] is False
 
 
 def test_bad_body_specs_rejected_with_reasons():

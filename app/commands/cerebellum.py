@@ -101,6 +101,7 @@ def bench_command(
     weights: Path | None = typer.Option(None, "--weights", help="policy.npz for --planner drl (default: shipped)."),
     seed: int = typer.Option(0, "--seed", help="Start/goal and people sampling seed."),
     shield: bool = typer.Option(True, "--shield/--no-shield", help="drl: the footprint safety filter and stall recovery (default on)."),
+    crowd: bool | None = typer.Option(None, "--crowd/--no-crowd", help="The moving-obstacle guard: people tracked in the scan, commands that would meet one changed (default: on for drl with its filter, off for dwa)."),
 ) -> None:
     """Run a local planner on held-out maps and write success / collision / timeout / latency JSON."""
     from navcore.cerebellum.bench import BenchError, run_bench
@@ -108,8 +109,13 @@ def bench_command(
 
     if episodes <= 0:
         fail("--episodes must be positive")
+    if crowd and planner not in ("drl", "dwa"):
+        fail("--crowd applies to --planner drl or dwa")
+    if crowd and planner == "drl" and not shield:
+        fail("--crowd goes with the safety filter: drop --no-shield (the policy alone is the drl-raw row)")
     try:
-        result = run_bench(planner, robot, maps, episodes, dynamic=dynamic, weights=weights, seed=seed, shield=shield)
+        result = run_bench(planner, robot, maps, episodes, dynamic=dynamic, weights=weights, seed=seed, shield=shield,
+                           crowd=crowd)
     except (BenchError, EmbodimentError) as exc:
         fail(str(exc))
     out.parent.mkdir(parents=True, exist_ok=True)

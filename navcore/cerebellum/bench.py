@@ -119,7 +119,8 @@ def episode_spec(grids: list[GridMap], body: Embodiment, k: int, dynamic: bool) 
 
 
 def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool = False,
-              weights: Path | None = None, seed: int = 0, dwa: DWAConfig | None = None, shield: bool = True) -> dict:
+              weights: Path | None = None, seed: int = 0, dwa: DWAConfig | None = None, shield: bool = True,
+              crowd: bool | None = None) -> dict:
     if planner not in ("drl", "dwa", "straight", "teacher"):
         raise BenchError(f"unknown planner {planner!r}: use drl, dwa, straight or teacher")
     body = parse_body(robot)
@@ -153,7 +154,7 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
         from navcore.cerebellum.features import action_to_velocity
 
         teacher = GeodesicExpert(shipped_teacher(weights))
-    planners = [] if teacher else [make_planner(planner, body, weights, dwa, shield) for _ in range(n)]
+    planners = [] if teacher else [make_planner(planner, body, weights, dwa, shield, crowd) for _ in range(n)]
     try:
         env.reset()
     except RuntimeError:
@@ -218,6 +219,12 @@ def run_bench(planner: str, robot: str, maps: str, episodes: int, dynamic: bool 
             out["planner_config"] = asdict(PlannerConfig())
     elif planner == "dwa":
         out["dwa_config"] = asdict(dwa or DWAConfig())
+    if planners and planners[0].crowd is not None:  # the moving-obstacle guard (navcore.cerebellum.crowd)
+        out["crowd"] = True
+        out["crowd_config"] = asdict(planners[0].crowd.cfg)
+        out["crowd_interventions"] = int(sum(p.crowd.interventions for p in planners))
+    elif planner in ("drl", "dwa"):
+        out["crowd"] = False
     return out
 
 

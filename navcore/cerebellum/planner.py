@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from navcore.cerebellum.crowd import CrowdConfig, CrowdGuard
 from navcore.cerebellum.dwa import DWA, DWAConfig
 from navcore.cerebellum.features import BodyLimits, action_to_velocity, sector_points, state_vector
 from navcore.cerebellum.policy import NumpyPolicy
@@ -76,7 +77,7 @@ class PlannerConfig:
 
 
 class _Base:
-    def __init__(self, embodiment: Embodiment, cfg: PlannerConfig = PlannerConfig()):
+    def __init__(self, embodiment: Embodiment, cfg: PlannerConfig = PlannerConfig(), crowd: CrowdConfig | None = None):
         self.embodiment, self.cfg = embodiment, cfg
         self.body = BodyLimits.from_embodiment(embodiment)
         self.dims, self.limits = self.body.dims, self.body.limits
@@ -85,17 +86,28 @@ class _Base:
         self.disc = embodiment.disc_radius
         self._last = np.zeros(2)
         self._spin_shield: SafetyShield | None = None  # checks spin_command's turns; built on first use
+        # moving obstacles tracked in the scan; a command that would meet one is changed (navcore.cerebellum.crowd)
+        self.crowd = (CrowdGuard(self.dims, self.limits, cfg.dt, crowd, disc=self.disc, v_min=embodiment.v_min)
+                      if crowd is not None else None)
+        self._goal = np.zeros(2)
 
     def reset(self) -> None:
         self._last = np.zeros(2)
+        if self.crowd is not None:
+            self.crowd.reset()
 
     def _inputs(self, observation: Observation, target_xy) -> tuple[np.ndarray, np.ndarray, float]:
         pose = observation.pose
         gx, gy = pose.to_robot_frame(float(target_xy[0]), float(target_xy[1]))
         vel = np.asarray(observation.velocity, dtype=np.float64)  # odometry; the sim zeroes it on a bump
+        if self.crowd is not None:
+            self.crowd.observe(observation.points, (pose.x, pose.y, pose.yaw), float(observation.time))
+        self._goal = np.array([gx, gy])
         return np.array([gx, gy]), vel, math.hypot(gx, gy)
 
     def _finish(self, desired: np.ndarray, vel: np.ndarray) -> VelocityCommand:
+        if self.crowd is not None:
+            desired = self.crowd.guard(desired, vel, self._goal)
         cmd = accel_limited(desired, vel, self.limits, self.cfg.dt, v_min=min(self.embodiment.v_min, 0.0))
         self._last = cmd
         return VelocityCommand(float(cmd[0]), float(cmd[1]))
@@ -138,8 +150,8 @@ class DRLPlanner(_Base):
     """
 
     def __init__(self, embodiment: Embodiment, weights_path: str | Path | None = None, cfg: PlannerConfig = PlannerConfig(),
-                 shield: bool = True):
-        super().__init__(embodiment, cfg)
+                 shield: bool = True, crowd: CrowdConfig | None = CrowdConfig()):
+        super().__init__(embodiment, cfg, crowd if shield else None)
         path = Path(weights_path) if weights_path is not None else DEFAULT_WEIGHTS
         if not path.is_file():
             raise FileNotFoundError(f"no cerebellum weights at {path}; train with `fsunav cerebellum train`")
@@ -344,8 +356,9 @@ class DRLPlanner(_Base):
 class DWAPlanner(_Base):
     """The classical baseline (see :mod:`navcore.cerebellum.dwa`)."""
 
-    def __init__(self, embodiment: Embodiment, dwa: DWAConfig = DWAConfig(), cfg: PlannerConfig = PlannerConfig()):
-        super().__init__(embodiment, cfg)
+    def __init__(self, embodiment: Embodiment, dwa: DWAConfig = DWAConfig(), cfg: PlannerConfig = PlannerConfig(),
+                 crowd: CrowdConfig | None = None):
+        super().__init__(embodiment, cfg, crowd)
         self.dwa = DWA(self.dims, self.limits, dwa, cfg.dt, disc=self.disc)
 
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
@@ -377,12 +390,13 @@ class StraightPlanner(_Base):
 
 
 def make_planner(name: str, embodiment: Embodiment, weights_path: str | Path | None = None,
-                 dwa: DWAConfig | None = None, shield: bool = True):
-    """drl | dwa | straight -> a planner for this body (``shield``: the DRL planner's safety filter)."""
+                 dwa: DWAConfig | None = None, shield: bool = True, crowd: bool | None = None):
+    """drl | dwa | straight -> a planner for this body (``shield``: the DRL planner's safety filter; ``crowd``:
+    the moving-obstacle guard, by default on for drl with its filter and off for the classical dwa)."""
     if name == "drl":
-        return DRLPlanner(embodiment, weights_path, shield=shield)
+        return DRLPlanner(embodiment, weights_path, shield=shield, crowd=CrowdConfig() if crowd in (None, True) else None)
     if name == "dwa":
-        return DWAPlanner(embodiment, dwa or DWAConfig())
+        return DWAPlanner(embodiment, dwa or DWAConfig(), crowd=CrowdConfig() if crowd else None)
     if name == "straight":
         return StraightPlanner(embodiment)
     raise ValueError(f"unknown planner {name!r}: use drl, dwa or straight")
