@@ -113,14 +113,15 @@ def planner_provenance(planner: str) -> dict[str, Any] | None:
     key = planner.strip().lower()
     if key not in ("drl", "dwa"):
         return None
+    from navcore.cerebellum.crowd import CrowdConfig
     from navcore.cerebellum.dwa import DWAConfig
     from navcore.cerebellum.planner import DEFAULT_WEIGHTS, PlannerConfig, weights_sha256
     from navcore.cerebellum.shield import ShieldConfig
 
-    if key == "dwa":
-        return {"dwa_config": asdict(DWAConfig())}
+    if key == "dwa":  # the navigator's DWA is the classical one (no moving-obstacle guard)
+        return {"dwa_config": asdict(DWAConfig()), "crowd": False}
     return {"weights": DEFAULT_WEIGHTS.name, "weights_sha256": weights_sha256(), "planner_config": asdict(PlannerConfig()),
-            "shield_config": asdict(ShieldConfig())}
+            "shield_config": asdict(ShieldConfig()), "crowd": True, "crowd_config": asdict(CrowdConfig())}
 
 
 def summarize(rows: Sequence[dict[str, Any]], opts: EvalOptions) -> dict[str, Any]:

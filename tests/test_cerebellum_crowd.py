@@ -196,3 +196,11 @@ def test_with_the_guard_a_walker_timed_to_meet_the_robot_does_not(name):
     guarded = make_planner(name, body, crowd=True)
     assert _drive_past_walker(guarded) > 0.05
     assert guarded.crowd.interventions > 0
+
+
+def test_closed_loop_result_files_record_the_guard():
+    from navcore.evaluate import planner_provenance
+
+    drl, dwa = planner_provenance("drl"), planner_provenance("dwa")
+    assert drl["crowd"] is True and drl["crowd_config"]["safe"] == CrowdConfig().safe
+    assert dwa["crowd"] is False and "crowd_config" not in dwa

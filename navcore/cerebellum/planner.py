@@ -105,8 +105,8 @@ class _Base:
         self._goal = np.array([gx, gy])
         return np.array([gx, gy]), vel, math.hypot(gx, gy)
 
-    def _finish(self, desired: np.ndarray, vel: np.ndarray) -> VelocityCommand:
-        if self.crowd is not None:
+    def _finish(self, desired: np.ndarray, vel: np.ndarray, guard: bool = True) -> VelocityCommand:
+        if guard and self.crowd is not None:
             desired = self.crowd.guard(desired, vel, self._goal)
         cmd = accel_limited(desired, vel, self.limits, self.cfg.dt, v_min=min(self.embodiment.v_min, 0.0))
         self._last = cmd
@@ -127,7 +127,7 @@ class _Base:
         safe = self._spin_shield.filter(observation.points, desired, vel, strict=self.disc is None)
         if safe[1] == 0.0 and w != 0.0:
             return None
-        return self._finish(safe, vel)
+        return self._finish(safe, vel, guard=False)  # a look-around turn, not a move: the guard is for plan()
 
 
 class DRLPlanner(_Base):
