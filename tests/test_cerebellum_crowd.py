@@ -204,3 +204,24 @@ def test_closed_loop_result_files_record_the_guard():
     drl, dwa = planner_provenance("drl"), planner_provenance("dwa")
     assert drl["crowd"] is True and drl["crowd_config"]["safe"] == CrowdConfig().safe
     assert dwa["crowd"] is False and "crowd_config" not in dwa
+
+
+def test_a_forward_depth_band_tracks_a_walker_inside_its_view_only():
+    """A 120 deg sensor: bearings outside its view are unknown (not free), so nothing there counts as moved."""
+    tr = ScanTracker()
+    for k in range(10):
+        t = 0.1 * k
+        pts = scan((0.0, 0.0, 0.0), [(2.5, 1.2 - 0.8 * t, 0.25)], walls_x=[4.0])
+        pts = pts[np.abs(np.arctan2(pts[:, 1], pts[:, 0])) < math.radians(60)]
+        moving, mask = tr.update(pts, (0.0, 0.0, 0.0), t)
+    assert len(moving) == 1 and np.allclose(moving[0, 2:4], [0.0, -0.8], atol=0.12)
+
+
+def test_tracker_takes_bad_scans_without_complaint():
+    tr = ScanTracker()
+    for t, pts in enumerate([None, np.zeros((0, 2)), np.array([[np.nan, 1.0], [np.inf, 0.0], [1.0, 0.0]]),
+                             np.array([[1.0, 0.0]] * 5)]):
+        moving, mask = tr.update(pts, (0.0, 0.0, 0.0), 0.1 * t)
+        assert moving.shape[1] == 5 and len(mask) == (0 if pts is None else len(pts))
+    moving, _ = tr.update(np.array([[1.0, 0.0]]), (0.0, 0.0, 0.0), 0.0)  # a clock that went back: one period on
+    assert tr.last_time > 0.3
