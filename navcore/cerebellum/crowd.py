@@ -4,7 +4,7 @@ A reactive planner sees one scan at a time, so a person walking toward the
 robot looks like a post. The safety filter then brakes, and a robot that
 stands still in a walker's line is hit anyway: in the benchmark's crossing
 people nearly every collision is a person walking into a robot that had
-slowed or stopped (the person's closing speed 0.3-0.9 m/s, the robot's
+slowed or stopped (the person closing at up to 0.95 m/s, the robot at
 under 0.25). Two parts, for any local planner:
 
 ``ScanTracker`` follows small objects across scans with the odometry pose.
