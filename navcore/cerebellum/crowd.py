@@ -10,15 +10,18 @@ under 0.25). Two parts, for any local planner:
 ``ScanTracker`` follows small objects across scans with the odometry pose.
 The scan is cut into segments at range jumps (the adaptive breakpoint rule:
 a gap wider than ``segment_gap`` plus ``breakpoint_k`` times the beam spacing
-at that range); a segment no longer than ``max_extent`` is an object
+at that range) and at runs of beams with no return; a segment of at least
+``min_points`` points and no longer than ``max_extent`` is an object
 candidate: its half-width r is half the distance between its end points
 plus half a beam spacing at its range, and its centre lies r beyond its
 nearest point (a disc's nearest point is on the ray to its centre).
 Candidates are matched to the tracks' predicted positions (greedy nearest,
 within ``gate``); each track's velocity is the least-squares slope of its
 world positions over the last ``history_s``. A track seen in ``min_hits``
-scans, seen now, and moving faster than ``moving_speed`` is a moving
-obstacle. Walls are never candidates; furniture is, and stays still.
+scans, seen now, moving faster than ``moving_speed``, and whose points
+disagreed with the scan of ``evidence_lag`` before within the last
+``evidence_hold`` (see ``CrowdConfig``) is a moving obstacle. Walls are
+never candidates; furniture is, and stays still.
 
 ``CrowdGuard`` checks the planner's command against the moving obstacles'
 constant-velocity predictions: the command held for ``exec_s`` and then a
