@@ -146,6 +146,10 @@ class DRLPlanner(_Base):
     allows, and jammed so that the creep is refused too it edges out along the
     slow arc that gains the most clearance. The policy itself only ever drives
     forward.
+    With the filter it also runs the moving-obstacle guard of
+    :mod:`navcore.cerebellum.crowd` (``crowd=None`` turns it off): walkers
+    tracked in the scan, and a command that would meet one's predicted path
+    replaced by the sampled command that keeps farthest from it.
     ``shield=False`` is the policy alone (the benchmark's ``drl-raw``).
     """
 
@@ -354,7 +358,8 @@ class DRLPlanner(_Base):
 
 
 class DWAPlanner(_Base):
-    """The classical baseline (see :mod:`navcore.cerebellum.dwa`)."""
+    """The classical baseline (see :mod:`navcore.cerebellum.dwa`); with ``crowd`` it gets the DRL planner's
+    moving-obstacle guard too (the benchmark's ``dwa-crowd``)."""
 
     def __init__(self, embodiment: Embodiment, dwa: DWAConfig = DWAConfig(), cfg: PlannerConfig = PlannerConfig(),
                  crowd: CrowdConfig | None = None):
