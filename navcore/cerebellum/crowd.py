@@ -45,7 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navcore.cerebellum.world import point_rect_distance
+from navcore.cerebellum.shield import ShieldConfig
+from navcore.cerebellum.world import footprint_distance
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ class CrowdConfig:
     horizon: float = 2.0  # s the guard looks ahead
     exec_s: float = 1.0  # s a command is held in the look-ahead before the full brake
     safe: float = 0.15  # m the look-ahead keeps from every predicted moving obstacle
-    margin: float = 0.03  # m kept from the rest of the scan (the safety filter's margin)
+    margin: float = ShieldConfig.margin  # m kept from the rest of the scan: the safety filter's margin
     progress_weight: float = 0.05  # score per m of progress toward the target (clearance scores 1 per m)
 
 
@@ -362,9 +363,7 @@ class CrowdGuard:
         self.static = rest[np.isfinite(rest).all(axis=1)]
 
     def _footprint(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        if self.disc is not None:
-            return np.hypot(px, py) - self.disc
-        return point_rect_distance(px, py, self.lf, self.lr, self.wh)
+        return footprint_distance(px, py, self.lf, self.lr, self.wh, self.disc)
 
     def _moving_clearance(self, xs, ys, ths) -> np.ndarray:
         m = self.moving

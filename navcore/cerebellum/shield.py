@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navcore.cerebellum.world import accel_limited, point_rect_distance
+from navcore.cerebellum.world import accel_limited, footprint_distance
 
 
 @dataclass(frozen=True)
@@ -86,9 +86,7 @@ class SafetyShield:
         return self._distance(px, py).min(axis=(1, 2))
 
     def _distance(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-        if self.disc is not None:
-            return np.hypot(px, py) - self.disc
-        return point_rect_distance(px, py, self.lf, self.lr, self.wh)
+        return footprint_distance(px, py, self.lf, self.lr, self.wh, self.disc)
 
     def _nearby(self, points: np.ndarray | None) -> np.ndarray:
         """The scan's finite points within ``reach`` (the only ones a rollout can meet), (P, 2)."""

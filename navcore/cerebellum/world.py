@@ -35,6 +35,15 @@ def point_rect_distance(px: np.ndarray, py: np.ndarray, lf: np.ndarray, lr: np.n
     return np.where((dx > 0) | (dy > 0), outside, -inside)
 
 
+def footprint_distance(px: np.ndarray, py: np.ndarray, lf: float, lr: float, wh: float,
+                       disc: float | None = None) -> np.ndarray:
+    """Distance (m) from robot-frame points to the footprint: the rectangle, or a disc of radius ``disc``
+    about the drive centre (the habitat body); negative inside."""
+    if disc is not None:
+        return np.hypot(px, py) - disc
+    return point_rect_distance(px, py, lf, lr, wh)
+
+
 def footprint_samples(body: np.ndarray, fractions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Body-frame points (E, K + 1) on each rectangle's perimeter at ``fractions`` (0..1) of its
     length, walked front, left, rear, right, plus the drive centre. ``body`` is (E, 3): l_front, l_rear, w/2."""
