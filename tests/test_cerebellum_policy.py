@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from navcore.cerebellum.features import sector_points, state_vector
-from navcore.cerebellum.planner import DRLPlanner, DWAPlanner, StraightPlanner
+from navcore.cerebellum.planner import DRLPlanner, DWAPlanner, PlannerConfig, StraightPlanner
 from navcore.cerebellum.policy import Actor, NetConfig, NumpyPolicy, PointEncoder, export_actor
 from navcore.cerebellum.world import accel_limited
 from navcore.embodiment import PRESETS, parse_body
@@ -234,6 +234,28 @@ def test_drl_recovery_turns_in_place_after_a_stall(weights):
     raw = DRLPlanner(body, weights[2], shield=False)
     raw.command = lambda points, goal, vel: np.zeros(2)
     assert all(raw.plan(obs, (3.5, 2.0)).w == 0.0 for _ in range(25)) and raw.recoveries == 0
+
+
+def test_drl_arrival_hands_a_near_target_on_and_brakes_on_the_profile(weights):
+    body = PRESETS["go2"]
+    p = DRLPlanner(body, weights[2], shield=False)
+    seen = []
+    p.command = lambda points, goal, vel: (seen.append(np.array(goal)), np.array([body.v_max, 0.0]))[1]
+    v, w = p.policy_command(None, np.array([0.6, 0.8]), np.array([body.v_max, 0.0]), 1.0)
+    # the policy sees the target at arrival_extend m on the same bearing
+    assert np.linalg.norm(seen[-1]) == pytest.approx(p.cfg.arrival_extend) and seen[-1][1] / seen[-1][0] == pytest.approx(0.8 / 0.6)
+    cap = math.sqrt(2 * body.a_v_max * (1.0 - p.cfg.goal_tolerance / 2))
+    assert v == pytest.approx(min(body.v_max, cap)) and w == 0.0
+    near = p.policy_command(None, np.array([0.32, 0.0]), np.zeros(2), 0.32)[0]
+    slow = math.sqrt(2 * body.a_v_max * (0.32 - p.cfg.goal_tolerance / 2))
+    assert slow < body.v_max and near == pytest.approx(slow)
+    # a target beyond arrival_extend goes to the policy as given, uncapped
+    assert p.policy_command(None, np.array([2.0, 0.0]), np.zeros(2), 2.0)[0] == body.v_max
+    assert np.array_equal(seen[-1], [2.0, 0.0])
+    off = DRLPlanner(body, weights[2], cfg=PlannerConfig(arrival_extend=None), shield=False)
+    off.command = p.command
+    off.policy_command(None, np.array([0.6, 0.8]), np.zeros(2), 1.0)
+    assert np.array_equal(seen[-1], [0.6, 0.8])
 
 
 def _dead_end(ahead: float = 0.3, width: float = 1.0, step: float = 0.02) -> np.ndarray:

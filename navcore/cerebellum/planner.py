@@ -40,6 +40,12 @@ def weights_sha256(path: str | Path | None = None) -> str | None:
 class PlannerConfig:
     dt: float = DT  # s, the navigator's 10 Hz control period (the policy was trained at it)
     goal_tolerance: float = 0.3  # m; within this of the target the planner brakes (training's arrival radius)
+    # Arrival: a target nearer than arrival_extend m is handed to the policy at that distance on its bearing,
+    # and the forward speed is capped by the braking profile v <= sqrt(2 a_v_max (d - goal_tolerance / 2))
+    # instead. The policy learned from a teacher that scores where its rollouts end after braking, so it
+    # slows over the last metre and a half, and handed a goal round a door frame at 1-1.4 m it stood
+    # turning (traced on validation). None: the target as given.
+    arrival_extend: float | None = 1.5  # m; the shortest sub-goal distance of training (EpisodeConfig.lookahead)
     # DRL stall recovery (with the shield): moved < stall_distance and turned < stall_turn over the last
     # stall_s short of the target -> pick the open heading nearest the target's bearing (the scan's free
     # run along the body's corridor, >= escape_free m), turn in place toward it for at most recovery_s at
@@ -283,10 +289,20 @@ class DRLPlanner(_Base):
             if desired[0] > 0.0:
                 return self._finish(desired, vel)
             self._creep_left = 0  # blocked after all: back to the policy
-        desired = self.command(observation.points, goal, vel)
+        desired = self.policy_command(observation.points, goal, vel, dist)
         if self.shield is not None:
             desired = self.shield.filter(observation.points, desired, vel)
         return self._finish(desired, vel)
+
+    def policy_command(self, points: np.ndarray | None, goal: np.ndarray, vel: np.ndarray, dist: float) -> np.ndarray:
+        """The policy's command for a target ``dist`` m away, with the arrival rule (``arrival_extend``)."""
+        reach = self.cfg.arrival_extend
+        if reach is None or dist >= reach:
+            return self.command(points, goal, vel)
+        desired = self.command(points, goal * (reach / dist), vel)
+        cap = math.sqrt(2.0 * self.limits[2] * max(dist - 0.5 * self.cfg.goal_tolerance, 0.0))
+        desired[0] = min(desired[0], cap)
+        return desired
 
     def _escape_arc(self, points: np.ndarray | None, vel: np.ndarray) -> np.ndarray | None:
         """Wedged (both turns, the back-up and the creep refused): the slow arc, forward or (for a body that
