@@ -107,7 +107,7 @@ def test_guard_steps_out_of_a_walkers_line_instead_of_standing_in_it():
     out = g.guard(np.zeros(2), np.zeros(2), np.array([5.0, 0.0]))
     assert g.interventions == 1
     assert abs(out[0]) > 0.1  # it moves along x, out of the walker's line
-    from navcore.cerebellum.crowd import rollout
+    from navcore.cerebellum.world import execute_then_brake as rollout
 
     xs, ys, ths = rollout(np.array([out, [0.0, 0.0]]), np.zeros(2), g.limits, 0.1, g.v_min, 2.0, 1.0)
     clear = g._moving_clearance(xs, ys, ths)
@@ -123,7 +123,7 @@ def test_guard_never_steps_into_a_wall_to_dodge():
         wall = np.array([[x, y] for x in (0.65, -0.65) for y in np.linspace(-1.0, 1.0, 21)])
         g.observe(np.concatenate([pts, wall]), (0.0, 0.0, 0.0), t)
     out = g.guard(np.zeros(2), np.zeros(2), np.array([5.0, 0.0]))
-    from navcore.cerebellum.crowd import rollout
+    from navcore.cerebellum.world import execute_then_brake as rollout
 
     xs, ys, ths = rollout(out[None], np.zeros(2), g.limits, 0.1, g.v_min, 2.0, 1.0)
     _, static = g._static_clearance(xs, ys, ths)
@@ -131,8 +131,8 @@ def test_guard_never_steps_into_a_wall_to_dodge():
 
 
 def test_rollout_matches_stepping_the_acceleration_limits():
-    from navcore.cerebellum.crowd import rollout
     from navcore.cerebellum.world import accel_limited
+    from navcore.cerebellum.world import execute_then_brake as rollout
 
     limits = np.array([0.8, 1.5, 1.0, 2.0])
     rng = np.random.default_rng(3)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navcore.cerebellum.world import accel_limited, footprint_distance
+from navcore.cerebellum.world import accel_limited, execute_then_brake, footprint_distance
 
 
 @dataclass(frozen=True)
@@ -66,19 +66,11 @@ class SafetyShield:
     def _clearance(self, pts: np.ndarray, cmds: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Minimum footprint clearance (C,) along each candidate's execute-then-brake rollout."""
         cfg = self.cfg
-        v_max, w_max, a_v, a_w = self.limits
+        a_v, a_w = self.limits[2], self.limits[3]
         first = accel_limited(cmds, np.broadcast_to(vel, cmds.shape), self.limits, self.dt, self.v_min)  # (C, 2)
         t_stop = np.maximum(np.abs(first[:, 0]) / a_v, np.abs(first[:, 1]) / a_w)
         n = int(np.ceil((self.dt + float(t_stop.max()) + cfg.extra_time) / cfg.sim_dt)) + 1
-        t = np.arange(1, n + 1) * cfg.sim_dt  # (n,)
-        after = np.maximum(t - self.dt, 0.0)[None, :]
-        v = np.where(t[None, :] <= self.dt, first[:, :1],
-                     np.sign(first[:, :1]) * np.maximum(np.abs(first[:, :1]) - a_v * after, 0.0))  # (C, n)
-        w = np.where(t[None, :] <= self.dt, first[:, 1:], np.sign(first[:, 1:]) * np.maximum(np.abs(first[:, 1:]) - a_w * after, 0.0))
-        th = np.cumsum(w * cfg.sim_dt, axis=1)
-        mid = th - 0.5 * w * cfg.sim_dt
-        x = np.cumsum(v * cfg.sim_dt * np.cos(mid), axis=1)
-        y = np.cumsum(v * cfg.sim_dt * np.sin(mid), axis=1)
+        x, y, th = execute_then_brake(cmds, vel, self.limits, cfg.sim_dt, self.v_min, n * cfg.sim_dt, self.dt)  # (C, n)
         # points in each rollout pose's frame: (C, n, P)
         dx, dy = pts[None, None, :, 0] - x[..., None], pts[None, None, :, 1] - y[..., None]
         c, s = np.cos(th)[..., None], np.sin(th)[..., None]

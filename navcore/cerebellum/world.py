@@ -244,3 +244,38 @@ def accel_limited(desired: np.ndarray, vel: np.ndarray, limits: np.ndarray, dt: 
     v = np.clip(desired[..., 0], vel[..., 0] - a_v * dt, vel[..., 0] + a_v * dt)
     w = np.clip(desired[..., 1], vel[..., 1] - a_w * dt, vel[..., 1] + a_w * dt)
     return np.stack([np.clip(v, v_min, v_max), np.clip(w, -w_max, w_max)], axis=-1)
+
+
+def _toward(v0: np.ndarray, target: np.ndarray, dv: np.ndarray) -> np.ndarray:
+    """Speed after changing from ``v0`` toward ``target`` by at most ``dv`` (broadcast)."""
+    return target + np.sign(v0 - target) * np.maximum(np.abs(v0 - target) - dv, 0.0)
+
+
+def execute_then_brake(cmds: np.ndarray, vel: np.ndarray, limits: np.ndarray, dt: float, v_min: float, horizon: float,
+            exec_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Poses (C, n) x, y, yaw in the current robot frame, every ``dt`` for ``horizon`` s: each command (within
+    the speed limits) approached at the body's accelerations for ``exec_s``, then a full brake; the same
+    speeds as stepping :func:`accel_limited`, in closed form. The safety filter's rollout (held for one
+    control period) and the moving-obstacle guard's (held for ``CrowdConfig.exec_s``) are both this."""
+    n = max(1, int(round(horizon / dt)))
+    v_max, w_max, a_v, a_w = (float(x) for x in limits)
+    cmds = np.asarray(cmds, dtype=np.float64)
+    cv = np.clip(cmds[:, :1], v_min, v_max)
+    cw = np.clip(cmds[:, 1:], -w_max, w_max)
+    v0 = np.clip(float(vel[0]), v_min, v_max)
+    w0 = np.clip(float(vel[1]), -w_max, w_max)
+    k = np.arange(1, n + 1)[None, :]
+    n_exec = max(0, int(round(exec_s / dt)))
+    ke = np.minimum(k, n_exec)
+    after = np.maximum(k - n_exec, 0)
+    v_e = _toward(v0, cv, a_v * dt * ke)  # (C, n): speeds while the command is held
+    w_e = _toward(w0, cw, a_w * dt * ke)
+    v_end = _toward(v0, cv, a_v * dt * n_exec)  # (C, 1) at the brake
+    w_end = _toward(w0, cw, a_w * dt * n_exec)
+    v = np.where(k <= n_exec, v_e, _toward(v_end, 0.0, a_v * dt * after))
+    w = np.where(k <= n_exec, w_e, _toward(w_end, 0.0, a_w * dt * after))
+    th = np.cumsum(w * dt, axis=1)
+    mid = th - 0.5 * w * dt
+    xs = np.cumsum(v * dt * np.cos(mid), axis=1)
+    ys = np.cumsum(v * dt * np.sin(mid), axis=1)
+    return xs, ys, th
