@@ -251,8 +251,8 @@ def _toward(v0: np.ndarray, target: np.ndarray, dv: np.ndarray) -> np.ndarray:
     return target + np.sign(v0 - target) * np.maximum(np.abs(v0 - target) - dv, 0.0)
 
 
-def execute_then_brake(cmds: np.ndarray, vel: np.ndarray, limits: np.ndarray, dt: float, v_min: float, horizon: float,
-            exec_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def execute_then_brake(cmds: np.ndarray, vel: np.ndarray, limits: np.ndarray, dt: float, v_min: float,
+                       horizon: float, exec_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Poses (C, n) x, y, yaw in the current robot frame, every ``dt`` for ``horizon`` s: each command (within
     the speed limits) approached at the body's accelerations for ``exec_s``, then a full brake; the same
     speeds as stepping :func:`accel_limited`, in closed form. The safety filter's rollout (held for one
