@@ -158,3 +158,45 @@ def test_fine_tune_starts_from_exported_weights_with_the_configured_teacher(tmp_
     assert card["config"]["start_stage"] == 2
     t = teacher_config(TrainConfig(teacher_horizon=1.0, teacher_w_clearance=0.15, teacher_v_samples=7, teacher_w_samples=17))
     assert (t.horizon_base, t.w_clearance, t.v_samples, t.w_samples) == (1.0, 0.15, 7, 17)
+
+
+def test_fine_tune_options_warmup_visible_subgoals_and_short_bodies(tmp_path):
+    from dataclasses import replace
+
+    from navcore.cerebellum.curriculum import sample_body
+
+    train(TrainConfig(total_steps=8 * 20, seed=2, imitation_until=8 * 20, **SMALL), tmp_path / "a", quiet=True)
+    src = tmp_path / "a" / "policy.npz"
+    ref = np.load(src)
+    # a DAgger warm-up longer than the run: states are collected and labelled, the actor is never fitted
+    opts = dict(total_steps=8 * 10, seed=2, imitation_until=8 * 10, visible_subgoal_share=1.0, body_min_length=0.1)
+    log = train(TrainConfig(imitation_warmup=10**6, **opts, **SMALL), tmp_path / "w", quiet=True, init=src)
+    assert all(row["updates"] == 0 for row in log["rows"])
+    same = np.load(tmp_path / "w" / "policy.npz")
+    assert all(np.array_equal(ref[k], same[k]) for k in ref.files)
+    card = json.loads((tmp_path / "w" / "card.json").read_text())["config"]
+    assert (card["imitation_warmup"], card["visible_subgoal_share"], card["body_min_length"]) == (10**6, 1.0, 0.1)
+    # a warm-up shorter than the run: the regression starts once the data set holds that many transitions
+    log = train(TrainConfig(imitation_warmup=8 * 5, **opts, **SMALL), tmp_path / "v", quiet=True, init=src)
+    assert log["rows"][-1]["updates"] > 0
+    moved = np.load(tmp_path / "v" / "policy.npz")
+    assert not all(np.array_equal(ref[k], moved[k]) for k in ref.files)
+    # the sampler gives a share of the episodes with a path the visible sub-goal rule, and none by default
+    curriculum = Curriculum()
+    rng = np.random.default_rng(5)
+    for share, want in ((1.0, True), (0.0, False)):
+        sample = stage_sampler(curriculum, STAGES, BodyRange(), 0.0, map_cells=128, visible_share=share)
+        specs = [sample(0, rng) for _ in range(12)]
+        assert all(s.visible_subgoal == (want and not s.direct) for s in specs)
+        assert any(not s.direct for s in specs)
+    # a visible-sub-goal episode steps like any other, its sub-goal handed a lookahead on (or the goal)
+    env = NavEnv(4, stage_sampler(curriculum, STAGES, BodyRange(), 0.0, map_cells=128, visible_share=1.0), seed=1,
+                 grid_shape=(128, 128))
+    env.reset()
+    for _ in range(5):
+        env.step(np.tile(np.array([[0.5, 0.0]], np.float32), (4, 1)))
+    assert np.isfinite(env.subgoal).all() and env.visible[~env.direct].all()
+    # the shorter body range reaches below the default's 0.2 m
+    short = replace(BodyRange(), length=(0.1, BodyRange().length[1]))
+    lengths = [sum(sample_body(rng, 0, short)[:2]) for _ in range(200)]
+    assert min(lengths) < 0.2 <= BodyRange().length[0] and min(lengths) >= 0.1

@@ -36,6 +36,9 @@ def train_command(
     imitate_until: int = typer.Option(0, "--imitate-until", help="DAgger toward the teacher until this env step of the run, then SAC."),
     imitation_lr: float = typer.Option(3e-4, "--imitation-lr", help="Adam learning rate of the DAgger regression."),
     shield_in_loop: bool = typer.Option(False, "--shield-in-loop", help="DAgger through the deployed safety filter: policy-driven envs execute the filtered command."),
+    imitation_warmup: int = typer.Option(0, "--imitation-warmup", help="DAgger: transitions collected with the starting policy before the regression starts (a fine-tune's data set begins with its states)."),
+    visible_subgoal_share: float = typer.Option(0.0, "--visible-subgoal-share", help="Share of training episodes given the bench's and navigator's visible sub-goal rule."),
+    body_min_length: float = typer.Option(0.2, "--body-min-length", help="Shortest body length sampled (m; the range runs to 1.6)."),
     init: Path | None = typer.Option(None, "--init", help="Start encoder + actor from an exported policy.npz (a fine-tune; not with --resume)."),
 ) -> None:
     """Train the PointNet + SAC planner with the size curriculum."""
@@ -68,6 +71,12 @@ def train_command(
         fail("--imitate-until needs the teacher (drop --no-teacher)")
     if shield_in_loop and not imitate_until:
         fail("--shield-in-loop applies to the DAgger phase: give --imitate-until")
+    if imitation_warmup < 0 or (imitation_warmup and not imitate_until):
+        fail("--imitation-warmup must be >= 0 and applies to the DAgger phase: give --imitate-until")
+    if not 0.0 <= visible_subgoal_share <= 1.0:
+        fail("--visible-subgoal-share must be in [0, 1]")
+    if not 0.05 <= body_min_length < 1.6:
+        fail("--body-min-length must be in [0.05, 1.6) m")
     if resume and not (out / "checkpoint.pt").is_file():
         fail(f"--resume: no checkpoint at {out / 'checkpoint.pt'}")
     from navcore.cerebellum.train import TrainConfig, train
@@ -76,7 +85,8 @@ def train_command(
                       promote_at=promote_at, promote_window=window, start_stage=start_stage, shield_in_loop=shield_in_loop, teacher=teacher,
                       teacher_safety=teacher_safety, teacher_speed_margin=teacher_speed_margin, teacher_horizon=teacher_horizon,
                       teacher_w_clearance=teacher_clearance_weight, teacher_v_samples=v_samples, teacher_w_samples=w_samples,
-                      imitation_until=imitate_until, imitation_lr=imitation_lr)
+                      imitation_until=imitate_until, imitation_lr=imitation_lr, imitation_warmup=imitation_warmup,
+                      visible_subgoal_share=visible_subgoal_share, body_min_length=body_min_length)
     if bc_weight is not None:
         cfg = replace(cfg, bc_weight=bc_weight, bc_weight_final=bc_weight)
     if teacher_envs is not None:

@@ -112,7 +112,7 @@ class EpisodeSpec:
     direct: bool = False
     lookahead: float = 2.5
     v_min: float = 0.0  # m/s the body may reverse at (<= 0; training bodies drive forward only)
-    visible_subgoal: bool = False  # the bench's sub-goal rule (EpisodeConfig.visible_min); training: False
+    visible_subgoal: bool = False  # the bench's sub-goal rule (EpisodeConfig.visible_min); training: TrainConfig.visible_subgoal_share
 
 
 @dataclass
@@ -464,12 +464,15 @@ class NavEnv:
 
 def stage_sampler(curriculum, stages: tuple[MapSpec, ...], body_range, dynamic_prob: float = 0.5,
                   episode: EpisodeConfig = EpisodeConfig(), fixed_stage: int | None = None,
-                  map_cells: int = 256, house_prob: float = 0.0, house_seeds=None) -> Sampler:
+                  map_cells: int = 256, house_prob: float = 0.0, house_seeds=None,
+                  visible_share: float = 0.0) -> Sampler:
     """The trainer's sampler: a random group, its stage from the curriculum, a fresh map each time.
 
     From stage 1 on, a share ``house_prob`` of the maps are windows of the
     simulator's generated houses (``house_seeds``, rasterised once, lazily)
-    instead of procedural ones: real room layouts, furniture and doors.
+    instead of procedural ones: real room layouts, furniture and doors. A
+    share ``visible_share`` of the episodes with a path gets the bench's and
+    the navigator's sub-goal rule (``EpisodeSpec.visible_subgoal``).
     """
     from navcore.cerebellum.curriculum import sample_body
     from navcore.cerebellum.maps import TRAIN_HOUSE_SEEDS, house_grid, house_window, procedural_map
@@ -489,8 +492,9 @@ def stage_sampler(curriculum, stages: tuple[MapSpec, ...], body_range, dynamic_p
             grid = procedural_map(rng, spec, 2 * body[2], n=map_cells)
         fov = 360.0 if rng.random() >= episode.fov_random_prob else float(rng.uniform(*episode.fov_deg))
         direct = grid.name == "room" and rng.random() < episode.direct_prob  # house windows always get a path
+        visible = visible_share > 0 and not direct and rng.random() < visible_share
         return EpisodeSpec(grid, body, stage, group, bool(rng.random() < dynamic_prob), spec.people, fov, direct,
-                           float(rng.uniform(*episode.lookahead)))
+                           float(rng.uniform(*episode.lookahead)), visible_subgoal=visible)
 
     return sample
 

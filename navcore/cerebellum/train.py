@@ -12,7 +12,7 @@ import copy
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +60,13 @@ class TrainConfig:
     # states the filter leads to (parked a few cm short of an obstacle) instead of only the unfiltered ones
     shield_in_loop: bool = False
     start_stage: int = 0  # curriculum: every group's first stage (a fine-tune may start on the harder maps)
+    # share of training episodes whose sub-goal follows the bench's and the navigator's visible-carrot rule
+    # (EpisodeSpec.visible_subgoal) instead of a point a lookahead further along the path
+    visible_subgoal_share: float = 0.0
+    body_min_length: float = BodyRange().length[0]  # m; the shortest body sampled (BodyRange.length)
+    # DAgger: transitions collected with the starting policy (labelled, no regression) before the regression
+    # starts, so that a fine-tune's aggregated data set begins with the states of the policy it refines
+    imitation_warmup: int = 0
     # Promotion counts static episodes only: people here walk into the robot, so even the privileged
     # teacher collides in 30-50 % of the dynamic episodes of stages 1-3 and a 0.9 bar could never be met.
     promote_on_static: bool = True
@@ -396,8 +403,10 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
         load_actor(agent.encoder, agent.actor, init)  # before anything is written: bad weights change nothing
         log["init"] = str(Path(init).name)
     out.mkdir(parents=True, exist_ok=True)
-    env = NavEnv(cfg.n_envs, stage_sampler(curriculum, STAGES, BodyRange(), cfg.dynamic_prob, EpisodeConfig(),
-                                           map_cells=cfg.map_cells, house_prob=cfg.house_prob),
+    body_range = replace(BodyRange(), length=(cfg.body_min_length, BodyRange().length[1]))
+    env = NavEnv(cfg.n_envs, stage_sampler(curriculum, STAGES, body_range, cfg.dynamic_prob, EpisodeConfig(),
+                                           map_cells=cfg.map_cells, house_prob=cfg.house_prob,
+                                           visible_share=cfg.visible_subgoal_share),
                  seed=cfg.seed + 2 + step, grid_shape=(cfg.map_cells, cfg.map_cells))
     replay = Replay(cfg.buffer_size, N_SECTORS, STATE_DIM)
     tally = Tally(curriculum.n_groups)
@@ -462,10 +471,11 @@ def train(cfg: TrainConfig, out: Path, resume: bool = False, quiet: bool = False
                 continue
             if curriculum.record(o.group, o.stage, o.success, step) and not quiet:
                 print(f"step {step}: group {o.group} promoted to stage {curriculum.stage[o.group]}", file=sys.stderr, flush=True)
-        if imitating and replay.n >= cfg.batch_size:
-            for _ in range(cfg.imitation_updates_per_step):
-                losses.append(agent.imitate(replay.sample(rng, cfg.batch_size)))
-                n_upd += 1
+        if imitating:
+            if replay.n >= max(cfg.batch_size, cfg.imitation_warmup):
+                for _ in range(cfg.imitation_updates_per_step):
+                    losses.append(agent.imitate(replay.sample(rng, cfg.batch_size)))
+                    n_upd += 1
         elif step >= start_learning and replay.n >= cfg.batch_size:
             bc_w = fade(cfg.bc_weight, cfg.bc_weight_final) if teacher is not None else 0.0
             for _ in range(cfg.updates_per_step):
