@@ -172,8 +172,8 @@ def test_bad_body_files_are_refused(tmp_path):
         (["--imitation-warmup", "1000"], "--imitation-warmup must be >= 0 and applies to the DAgger phase"),
         (["--imitate-until", "10", "--imitation-warmup", "-1"], "--imitation-warmup must be >= 0"),
         (["--visible-subgoal-share", "1.5"], "--visible-subgoal-share must be in [0, 1]"),
-        (["--body-min-length", "0"], "--body-min-length must be in [0.05, 1.6) m"),
-        (["--body-min-length", "2"], "--body-min-length must be in [0.05, 1.6) m"),
+        (["--body-min-length", "0"], "--body-min-length must be in [0.05, 0.3] m"),
+        (["--body-min-length", "0.5"], "--body-min-length must be in [0.05, 0.3] m"),
     ],
 )
 def test_bad_train_options_are_one_clear_line(tmp_path, args, message):

@@ -38,7 +38,7 @@ def train_command(
     shield_in_loop: bool = typer.Option(False, "--shield-in-loop", help="DAgger through the deployed safety filter: policy-driven envs execute the filtered command."),
     imitation_warmup: int = typer.Option(0, "--imitation-warmup", help="DAgger: transitions collected with the starting policy before the regression starts (a fine-tune's data set begins with its states)."),
     visible_subgoal_share: float = typer.Option(0.0, "--visible-subgoal-share", help="Share of training episodes given the bench's and navigator's visible sub-goal rule."),
-    body_min_length: float = typer.Option(0.2, "--body-min-length", help="Shortest body length sampled (m; the range runs to 1.6)."),
+    body_min_length: float = typer.Option(0.2, "--body-min-length", help="Shortest body length sampled, 0.05-0.3 m (the range runs to 1.6)."),
     init: Path | None = typer.Option(None, "--init", help="Start encoder + actor from an exported policy.npz (a fine-tune; not with --resume)."),
 ) -> None:
     """Train the PointNet + SAC planner with the size curriculum."""
@@ -75,8 +75,8 @@ def train_command(
         fail("--imitation-warmup must be >= 0 and applies to the DAgger phase: give --imitate-until")
     if not 0.0 <= visible_subgoal_share <= 1.0:
         fail("--visible-subgoal-share must be in [0, 1]")
-    if not 0.05 <= body_min_length < 1.6:
-        fail("--body-min-length must be in [0.05, 1.6) m")
+    if not 0.05 <= body_min_length <= 0.3:  # longer, and the smallest perimeter group has hardly a body left
+        fail("--body-min-length must be in [0.05, 0.3] m (the smallest perimeter group needs short bodies)")
     if resume and not (out / "checkpoint.pt").is_file():
         fail(f"--resume: no checkpoint at {out / 'checkpoint.pt'}")
     from navcore.cerebellum.train import TrainConfig, train

@@ -66,6 +66,7 @@ class TrainConfig:
     body_min_length: float = BodyRange().length[0]  # m; the shortest body sampled (BodyRange.length)
     # DAgger: transitions collected with the starting policy (labelled, no regression) before the regression
     # starts, so that a fine-tune's aggregated data set begins with the states of the policy it refines
+    # (after --resume too: the data set is not saved, so the warm-up is collected again)
     imitation_warmup: int = 0
     # Promotion counts static episodes only: people here walk into the robot, so even the privileged
     # teacher collides in 30-50 % of the dynamic episodes of stages 1-3 and a 0.9 bar could never be met.
