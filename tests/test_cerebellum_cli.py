@@ -171,6 +171,7 @@ def test_bad_body_files_are_refused(tmp_path):
         (["--start-stage", "-1"], "--start-stage must be 0-3"),
         (["--imitation-warmup", "1000"], "--imitation-warmup must be >= 0 and applies to the DAgger phase"),
         (["--imitate-until", "10", "--imitation-warmup", "-1"], "--imitation-warmup must be >= 0"),
+        (["--imitate-until", "10", "--imitation-warmup", "500000"], "at most the replay buffer's 400000 transitions"),
         (["--visible-subgoal-share", "1.5"], "--visible-subgoal-share must be in [0, 1]"),
         (["--body-min-length", "0"], "--body-min-length must be in [0.05, 0.3] m"),
         (["--body-min-length", "0.5"], "--body-min-length must be in [0.05, 0.3] m"),

@@ -73,13 +73,17 @@ def train_command(
         fail("--shield-in-loop applies to the DAgger phase: give --imitate-until")
     if imitation_warmup < 0 or (imitation_warmup and not imitate_until):
         fail("--imitation-warmup must be >= 0 and applies to the DAgger phase: give --imitate-until")
+    from navcore.cerebellum.train import TrainConfig
+
+    if imitation_warmup > TrainConfig.buffer_size:  # the data set never holds more: the regression would never start
+        fail(f"--imitation-warmup must be at most the replay buffer's {TrainConfig.buffer_size} transitions")
     if not 0.0 <= visible_subgoal_share <= 1.0:
         fail("--visible-subgoal-share must be in [0, 1]")
     if not 0.05 <= body_min_length <= 0.3:  # longer, and the smallest perimeter group has hardly a body left
         fail("--body-min-length must be in [0.05, 0.3] m (the smallest perimeter group needs short bodies)")
     if resume and not (out / "checkpoint.pt").is_file():
         fail(f"--resume: no checkpoint at {out / 'checkpoint.pt'}")
-    from navcore.cerebellum.train import TrainConfig, train
+    from navcore.cerebellum.train import train
 
     cfg = TrainConfig(seed=seed, total_steps=steps, n_envs=envs, eval_every=eval_every, checkpoint_every=checkpoint_every,
                       promote_at=promote_at, promote_window=window, start_stage=start_stage, shield_in_loop=shield_in_loop, teacher=teacher,
