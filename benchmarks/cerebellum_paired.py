@@ -8,6 +8,13 @@ With the ``teacher`` cells on disk it also gives each planner's success on the
 episodes the privileged teacher finished (those known to be solvable by a
 forward-driving body of that shape).
 
+Time-to-goal here is heavy-tailed (a typical episode is within 20 % of the
+other planner, one with a stall and a recovery can take two to four times as
+long), so one 30-episode cell cannot resolve a 5 % difference. Each row also
+gives the median of the per-episode time ratios and paired bootstrap 95 %
+intervals (episodes resampled with replacement, a fixed seed): of the ratio of
+mean times and of the success-rate difference a - b.
+
     .venv/bin/python benchmarks/cerebellum_paired.py [--a drl] [--b dwa] [--maps procedural-0-20]
 """
 
@@ -19,9 +26,22 @@ import statistics
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from cerebellum_table import OUT, ROBOTS  # noqa: E402
+
+BOOTSTRAP = 10_000  # resamples per interval
+
+
+def _resample(n: int) -> np.ndarray:
+    """(BOOTSTRAP, n) episode indices drawn with replacement; the same draws for every run."""
+    return np.random.default_rng(0).integers(0, n, (BOOTSTRAP, n))
+
+
+def _interval(samples: np.ndarray) -> list[float]:
+    return [round(float(np.percentile(samples, 2.5)), 3), round(float(np.percentile(samples, 97.5)), 3)]
 
 
 def paired(a: str, b: str, robot: str, obstacles: str, maps: str) -> dict | None:
@@ -37,6 +57,19 @@ def paired(a: str, b: str, robot: str, obstacles: str, maps: str) -> dict | None
             row[f"{name}_time_s"] = round(statistics.mean(r[k]["time_s"] for k in both), 2)
             row[f"{name}_path_m"] = round(statistics.mean(r[k]["path_length"] for k in both), 2)
         row["time_ratio"] = round(row[f"{a}_time_s"] / row[f"{b}_time_s"], 3)
+        ta = np.array([ra[k]["time_s"] for k in both])
+        tb = np.array([rb[k]["time_s"] for k in both])
+        row["time_ratio_median"] = round(float(np.median(ta / tb)), 3)
+        idx = _resample(len(both))
+        row["time_ratio_ci95"] = _interval(ta[idx].mean(axis=1) / tb[idx].mean(axis=1))
+    common = sorted(k for k in ra if k in rb)
+    if common:
+        sa = np.array([float(ra[k]["success"]) for k in common])
+        sb = np.array([float(rb[k]["success"]) for k in common])
+        row["episodes"] = len(common)
+        row["success_diff"] = round(float(sa.mean() - sb.mean()), 3)
+        idx = _resample(len(common))
+        row["success_diff_ci95"] = _interval(sa[idx].mean(axis=1) - sb[idx].mean(axis=1))
     pt = OUT / f"teacher_{robot}_{obstacles}_{maps}.json"
     if pt.is_file():
         solved = [r["episode"] for r in json.loads(pt.read_text())["episode_results"] if r["success"]]
