@@ -225,3 +225,35 @@ def test_tracker_takes_bad_scans_without_complaint():
         assert moving.shape[1] == 5 and len(mask) == (0 if pts is None else len(pts))
     moving, _ = tr.update(np.array([[1.0, 0.0]]), (0.0, 0.0, 0.0), 0.0)  # a clock that went back: one period on
     assert tr.last_time > 0.3
+
+
+@pytest.mark.parametrize("name", ["drl", "dwa"])
+def test_a_command_the_guard_picks_still_passes_the_footprint_filter(name):
+    # The guard's static check leaves out the points it tracks as moving; a wall piece taken for a walker
+    # once let it send a 1.2x0.8 body into a door frame. Whatever it picks is filtered against the whole scan.
+    from navcore.cerebellum.planner import make_planner
+    from navcore.embodiment import PRESETS
+    from navcore.types import Observation, Pose2D
+
+    body = PRESETS["go2"]
+    planner = make_planner(name, body, crowd=True)
+    v_max = float(planner.limits[0])
+
+    def reckless(desired, vel, goal):  # a guard whose pick drives on at full speed
+        planner.crowd.interventions += 1
+        return np.array([v_max, 0.0])
+
+    planner.crowd.guard = reckless
+    lf = float(planner.dims[0])
+    vel = (0.6 * v_max, 0.0)
+    pts = scan((0.0, 0.0, 0.0), walls_x=[lf + 0.15])  # a wall 0.15 m ahead of the front, the robot driving at it
+    obs = Observation(np.zeros((1, 1, 3), np.uint8), np.zeros((1, 1), np.float32), Pose2D(0.0, 0.0, 0.0),
+                      body.camera(), 0.0, points=pts, velocity=vel)
+    cmd = planner.plan(obs, (5.0, 0.0))
+    assert planner.crowd.interventions >= 1
+    from navcore.cerebellum.shield import SafetyShield, ShieldConfig
+
+    check = SafetyShield(planner.dims, planner.limits, 0.1, v_min=body.v_min)
+    _, clear = check.clearances(pts, np.array([[cmd.v, cmd.w], [v_max, 0.0]]), np.array(vel))
+    assert clear[0] > ShieldConfig().margin  # what goes out keeps the filter's margin ...
+    assert clear[1] < ShieldConfig().margin  # ... which the guard's own pick would not have

@@ -96,6 +96,8 @@ class _Base:
         self.crowd = (CrowdGuard(self.dims, self.limits, cfg.dt, crowd, disc=self.disc, v_min=embodiment.v_min)
                       if crowd is not None else None)
         self._goal = np.zeros(2)
+        self._points: np.ndarray | None = None  # this period's scan (what the guard's command is filtered against)
+        self._guard_shield: SafetyShield | None = None  # built on the guard's first intervention
 
     def reset(self) -> None:
         self._last = np.zeros(2)
@@ -109,11 +111,21 @@ class _Base:
         if self.crowd is not None:
             self.crowd.observe(observation.points, (pose.x, pose.y, pose.yaw), float(observation.time))
         self._goal = np.array([gx, gy])
+        self._points = observation.points
         return np.array([gx, gy]), vel, math.hypot(gx, gy)
 
     def _finish(self, desired: np.ndarray, vel: np.ndarray, guard: bool = True) -> VelocityCommand:
         if guard and self.crowd is not None:
+            before = self.crowd.interventions
             desired = self.crowd.guard(desired, vel, self._goal)
+            if self.crowd.interventions != before:
+                # The guard's own static check leaves out the points it tracks as moving, so a piece of wall
+                # mistaken for a walker (predicted to walk on) could be driven into: its command passes the
+                # footprint filter on the whole scan, like every other command (seen on 1.2x0.8, procedural:122)
+                if self._guard_shield is None:
+                    self._guard_shield = SafetyShield(self.dims, self.limits, self.cfg.dt, disc=self.disc,
+                                                      v_min=self.embodiment.v_min)
+                desired = self._guard_shield.filter(self._points, desired, vel)
         cmd = accel_limited(desired, vel, self.limits, self.cfg.dt, v_min=min(self.embodiment.v_min, 0.0))
         self._last = cmd
         return VelocityCommand(float(cmd[0]), float(cmd[1]))
