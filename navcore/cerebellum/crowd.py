@@ -35,7 +35,11 @@ obstacles (capped at twice ``safe``) with progress toward the target as the
 tie-break. Standing still is one of the candidates, so the guard yields when
 that is safest; it steps aside when a walker would reach a standing robot.
 This is the velocity-obstacle idea (Fiorini and Shiller, 1998) on a sampled
-window, as DWA variants for dynamic scenes do.
+window, as DWA variants for dynamic scenes do. The planners pass a command
+the guard picked through the footprint safety filter on the whole scan
+(``navcore.cerebellum.planner``): "the rest of the scan" leaves out what is
+tracked as moving, and a piece of wall mistaken for a walker is predicted
+to walk out of the way.
 """
 
 from __future__ import annotations
