@@ -165,6 +165,7 @@ def test_bad_body_files_are_refused(tmp_path):
         (["--teacher-samples", "7"], "bad --teacher-samples"),
         (["--teacher-samples", "1x9"], "V >= 2 speeds"),
         (["--teacher-horizon", "0"], "--teacher-horizon and --imitation-lr must be positive"),
+        (["--teacher-heading-weight", "-0.1"], "--teacher-heading-weight >= 0"),
         (["--init", "/nonexistent/policy.npz"], "--init: no weights"),
         (["--start-stage", "4"], "--start-stage must be 0-3"),
         (["--shield-in-loop"], "--shield-in-loop applies to the DAgger phase"),

@@ -32,6 +32,7 @@ def train_command(
     teacher_safety: float = typer.Option(0.04, "--teacher-safety", help="Teacher's minimum footprint clearance (m)."),
     teacher_horizon: float = typer.Option(1.5, "--teacher-horizon", help="Teacher rollout length before its stopping time (s)."),
     teacher_clearance_weight: float = typer.Option(0.6, "--teacher-clearance-weight", help="Teacher: m of progress traded per m of clearance."),
+    teacher_heading_weight: float = typer.Option(0.0, "--teacher-heading-weight", help="Teacher: score per m of geodesic descent its rollout ends facing (turns in tight spots toward the way on)."),
     teacher_samples: str = typer.Option("5x9", "--teacher-samples", help="Teacher's target speeds x turn rates, e.g. 7x17."),
     imitate_until: int = typer.Option(0, "--imitate-until", help="DAgger toward the teacher until this env step of the run, then SAC."),
     imitation_lr: float = typer.Option(3e-4, "--imitation-lr", help="Adam learning rate of the DAgger regression."),
@@ -55,8 +56,9 @@ def train_command(
         fail("--bc-weight and --teacher-speed-margin must be >= 0, --teacher-envs in [0, 1]")
     if imitate_until < 0:
         fail("--imitate-until must be >= 0")
-    if teacher_horizon <= 0 or teacher_clearance_weight < 0 or imitation_lr <= 0 or teacher_safety < 0:
-        fail("--teacher-horizon and --imitation-lr must be positive, --teacher-clearance-weight and --teacher-safety >= 0")
+    if teacher_horizon <= 0 or teacher_clearance_weight < 0 or imitation_lr <= 0 or teacher_safety < 0 or teacher_heading_weight < 0:
+        fail("--teacher-horizon and --imitation-lr must be positive, --teacher-clearance-weight, --teacher-safety and "
+             "--teacher-heading-weight >= 0")
     try:
         v_samples, w_samples = (int(x) for x in teacher_samples.lower().split("x"))
     except ValueError:
@@ -89,6 +91,7 @@ def train_command(
                       promote_at=promote_at, promote_window=window, start_stage=start_stage, shield_in_loop=shield_in_loop, teacher=teacher,
                       teacher_safety=teacher_safety, teacher_speed_margin=teacher_speed_margin, teacher_horizon=teacher_horizon,
                       teacher_w_clearance=teacher_clearance_weight, teacher_v_samples=v_samples, teacher_w_samples=w_samples,
+                      teacher_w_heading=teacher_heading_weight,
                       imitation_until=imitate_until, imitation_lr=imitation_lr, imitation_warmup=imitation_warmup,
                       visible_subgoal_share=visible_subgoal_share, body_min_length=body_min_length)
     if bc_weight is not None:

@@ -93,6 +93,7 @@ class TrainConfig:
     teacher_w_clearance: float = 0.6  # m of progress per m of clearance (ExpertConfig.w_clearance)
     teacher_v_samples: int = 5  # target speeds (ExpertConfig.v_samples)
     teacher_w_samples: int = 9  # target turn rates (ExpertConfig.w_samples)
+    teacher_w_heading: float = 0.0  # score per m of geodesic descent the rollout ends facing (ExpertConfig.w_heading)
     # DAgger (Ross et al. 2011, "A Reduction of Imitation Learning and Structured Prediction to No-Regret
     # Online Learning"): until env step ``imitation_until`` the policy drives (its deterministic action plus
     # a little noise; a share of envs follows the teacher), every visited state is labelled by the teacher,
@@ -365,7 +366,8 @@ def teacher_config(cfg: TrainConfig):
     from navcore.cerebellum.expert import ExpertConfig
 
     return ExpertConfig(safety=cfg.teacher_safety, speed_margin=cfg.teacher_speed_margin, horizon_base=cfg.teacher_horizon,
-                        w_clearance=cfg.teacher_w_clearance, v_samples=cfg.teacher_v_samples, w_samples=cfg.teacher_w_samples)
+                        w_clearance=cfg.teacher_w_clearance, v_samples=cfg.teacher_v_samples, w_samples=cfg.teacher_w_samples,
+                        w_heading=cfg.teacher_w_heading)
 
 
 def shielded(env: NavEnv, action: np.ndarray, first: int = 0) -> np.ndarray:
