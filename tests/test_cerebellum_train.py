@@ -156,8 +156,10 @@ def test_fine_tune_starts_from_exported_weights_with_the_configured_teacher(tmp_
     card = json.loads((tmp_path / "c" / "card.json").read_text())
     assert all(s >= 2 for s in card["final_stage_per_group"].values())
     assert card["config"]["start_stage"] == 2
-    t = teacher_config(TrainConfig(teacher_horizon=1.0, teacher_w_clearance=0.15, teacher_v_samples=7, teacher_w_samples=17))
-    assert (t.horizon_base, t.w_clearance, t.v_samples, t.w_samples) == (1.0, 0.15, 7, 17)
+    t = teacher_config(TrainConfig(teacher_horizon=1.0, teacher_w_clearance=0.15, teacher_v_samples=7, teacher_w_samples=17,
+                                   teacher_w_heading=0.3))
+    assert (t.horizon_base, t.w_clearance, t.v_samples, t.w_samples, t.w_heading) == (1.0, 0.15, 7, 17, 0.3)
+    assert teacher_config(TrainConfig()).w_heading == 0.0  # off unless asked for, as for the shipped weights
 
 
 def test_fine_tune_options_warmup_visible_subgoals_and_short_bodies(tmp_path):
