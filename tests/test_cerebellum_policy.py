@@ -258,6 +258,30 @@ def test_drl_arrival_hands_a_near_target_on_and_brakes_on_the_profile(weights):
     assert np.array_equal(seen[-1], [0.6, 0.8])
 
 
+def test_drl_arrival_never_hands_a_near_target_on_through_a_wall(weights):
+    """A goal just in front of a wall used to be handed to the policy 1.5 m out, behind the wall, and the
+    policy circled away from it. The extension now ends ``arrival_free`` short of the scan's free run
+    along the bearing, and never before the target itself."""
+    body = PRESETS["go2"]  # l_front 0.35 m
+    p = DRLPlanner(body, weights[2], shield=False)
+    seen = []
+    p.command = lambda points, goal, vel: (seen.append(np.array(goal)), np.array([body.v_max, 0.0]))[1]
+    goal = np.array([1.0, 0.0])
+    for wall, reach in ((3.0, p.cfg.arrival_extend),  # open on: the full extension
+                        (1.7, 1.7 - body.l_front - p.cfg.arrival_free),  # stops short of the wall
+                        (1.4, 1.0)):  # the free run ends before the extension would start: the target as given
+        p.policy_command(_wall_ahead(wall), goal, np.zeros(2), 1.0)
+        assert seen[-1][1] == 0.0 and seen[-1][0] == pytest.approx(reach), wall
+    # the braking cap is the same whatever the policy was shown
+    cap = math.sqrt(2 * body.a_v_max * (1.0 - p.cfg.goal_tolerance / 2))
+    assert p.policy_command(_wall_ahead(1.4), goal, np.zeros(2), 1.0)[0] == pytest.approx(min(body.v_max, cap))
+    # off: extended regardless of the scan
+    off = DRLPlanner(body, weights[2], cfg=PlannerConfig(arrival_free=None), shield=False)
+    off.command = p.command
+    off.policy_command(_wall_ahead(1.4), goal, np.zeros(2), 1.0)
+    assert seen[-1][0] == pytest.approx(p.cfg.arrival_extend)
+
+
 def _dead_end(ahead: float = 0.3, width: float = 1.0, step: float = 0.02) -> np.ndarray:
     """Robot-frame points of a dead end: walls left, right and ahead; open behind and toward +y at the back."""
     xs = np.arange(-0.2, ahead + 1e-9, step)
@@ -284,6 +308,25 @@ def test_open_heading_prefers_the_way_out_nearest_the_target():
     assert d(_AsPlanner(body), _dead_end(ahead=1.0), 0.0) == 0.0
 
 
+
+def test_open_heading_takes_the_short_way_on_over_the_long_way_back():
+    """A wall ahead and on the right, a short open way to the left (0.6 m to a wall) and the empty
+    corridor behind: the way on to the left is nearer the target's bearing and wins, although the way
+    back is emptier (with 0.5 m traded per rad, as before, the robot turned back down the corridor)."""
+    from dataclasses import replace
+
+    body = PRESETS["g1"]  # l_front 0.1 m, 0.45 m wide
+    xs = np.arange(-3.0, 1.0, 0.02)  # the corridor the robot came down, behind it
+    ys = np.arange(-1.0, 1.0, 0.02)
+    pts = np.vstack([np.stack([np.full_like(ys, 0.3), ys], 1),  # ahead
+                     np.stack([xs, np.full_like(xs, 0.7)], 1),  # left, 0.6 m from the front
+                     np.stack([xs, np.full_like(xs, -0.3)], 1)])  # right, close
+    planner = _AsPlanner(body)
+    h = DRLPlanner.open_heading(planner, pts, 0.0)
+    assert h == pytest.approx(math.pi / 2)
+    planner.cfg = replace(planner.cfg, escape_bias=0.5)
+    assert abs(DRLPlanner.open_heading(planner, pts, 0.0)) > 2.5  # the old trade: back the way it came
+
 class _AsPlanner:
     """The attributes DRLPlanner.open_heading reads, without loading weights."""
 
@@ -293,6 +336,8 @@ class _AsPlanner:
 
         lim = BodyLimits.from_embodiment(body)
         self.dims, self.limits, self.cfg, self.disc = lim.dims, lim.limits, PlannerConfig(), None
+
+    free_runs = DRLPlanner.free_runs
 
 
 def test_drl_recovery_turns_to_the_open_heading_then_drives_out(weights):
@@ -313,6 +358,66 @@ def test_drl_recovery_turns_to_the_open_heading_then_drives_out(weights):
     assert p._creep_left > 0 and all(o.v > 0.0 for o in out[1:])
     assert max(o.v for o in out) <= p.cfg.creep_v * body.v_max + 1e-9
 
+
+
+def _turning(p, world: np.ndarray, target, steps: int, yaw0: float = 0.0, blocked=None, until_drive=False):
+    """Drive planner ``p`` in place for ``steps`` periods (or ``until_drive``, its first forward command):
+    the scan of ``world`` (points in the world frame, robot at the origin) turns with the executed
+    commands; ``blocked(yaw, w)`` may refuse turns (a fake shield). Returns the commands and the yaws."""
+    yaw, vel, cmds, yaws = yaw0, (0.0, 0.0), [], []
+    if blocked is not None:
+        real = p.shield.filter
+
+        def fake(points, desired, v, strict=False):
+            out = real(points, desired, v, strict=strict)
+            if out[0] == 0.0 and out[1] != 0.0 and blocked(yaw, out[1]):
+                return np.zeros(2)
+            return out
+        p.shield.filter = fake
+    for _ in range(steps):
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        pts = np.stack([c * world[:, 0] + s_ * world[:, 1], -s_ * world[:, 0] + c * world[:, 1]], 1)
+        cmd = p.plan(_obs(pts, *vel, pose=Pose2D(0.0, 0.0, yaw)), target)
+        yaw, vel = yaw + cmd.w * p.cfg.dt, (0.0, cmd.w)  # turns only: the creep is not driven here
+        cmds.append(cmd)
+        yaws.append(yaw)
+        if until_drive and cmd.v > 0.0:
+            break
+    return cmds, yaws
+
+
+def test_drl_recovery_turns_all_the_way_to_the_open_heading(weights):
+    """g1 turns at 0.7 rad/s in a recovery: the way out of a dead end, behind it, takes about 4.5 s, and
+    the 2 s allowance used to end half way round, where the policy parked again. The allowance now covers
+    the turn."""
+    body = PRESETS["g1"]
+    p = DRLPlanner(body, weights[2])
+    p.command = lambda points, goal, vel: np.zeros(2)  # a policy that parks in the dead end
+    stall = int(round(p.cfg.stall_s / p.cfg.dt))
+    cmds, yaws = _turning(p, _dead_end(), (3.0, 0.0), stall + 80, until_drive=True)
+    assert p.recoveries == 1 and p._escape_yaw is not None  # one recovery, and it ends driving
+    need = abs(math.remainder(p._escape_yaw, 2 * math.pi)) / (p.cfg.recovery_w * body.w_max)
+    assert need > p.cfg.recovery_s  # the case: one allowance of recovery_s is not enough
+    assert cmds[-1].v > 0.0 and p._creep_left > 0  # the creep along the open heading (w braking to 0)
+    assert abs(math.remainder(yaws[-1] - p._escape_yaw, 2 * math.pi)) < math.radians(10)  # facing it
+
+
+def test_drl_recovery_does_not_swing_to_and_fro_when_both_turns_end_blocked(weights):
+    """A slot that lets the body turn 0.2 rad either way and no farther: the recovery turns one way until
+    blocked, then the other way until blocked, then drives out ahead. It used to turn back again at every
+    block, swinging to and fro on the spot for the rest of the recovery."""
+    from dataclasses import replace
+
+    body = replace(PRESETS["g1"], v_min=0.0)  # no back-up: straight to the other turn
+    p = DRLPlanner(body, weights[2])
+    p.command = lambda points, goal, vel: np.zeros(2)
+    world = _wall_ahead(3.0)  # nothing near: only the fake shield blocks
+    cmds, yaws = _turning(p, world, (-3.0, 0.5), int(round(p.cfg.stall_s / p.cfg.dt)) + 40,
+                          blocked=lambda yaw, w: (w > 0 and yaw >= 0.2) or (w < 0 and yaw <= -0.2), until_drive=True)
+    turns = [math.copysign(1.0, c.w) for c in cmds if c.v == 0.0 and abs(c.w) > 1e-9]
+    flips = sum(a != b for a, b in zip(turns[:-1], turns[1:], strict=True))
+    assert p.recoveries == 1 and flips == 1  # one way, then the other, once
+    assert cmds[-1].v > 0.0 and p._creep_left > 0  # and then the creep ahead
 
 def test_shield_rolls_a_reversing_command_out_backwards():
     from dataclasses import replace

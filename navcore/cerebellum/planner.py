@@ -46,10 +46,16 @@ class PlannerConfig:
     # slows over the last metre and a half, and handed a goal round a door frame at 1-1.4 m it stood
     # turning (traced on validation). None: the target as given.
     arrival_extend: float | None = 1.5  # m; the shortest sub-goal distance of training (EpisodeConfig.lookahead)
+    # ... but never through an obstacle: the extension ends arrival_free m short of where the scan's free run
+    # along the target's bearing ends (the body's corridor, as for the recovery's open heading), and not
+    # before the target itself. A goal 0.4 m from a wall used to be handed on 1 m behind it, and the policy
+    # circled away from it (g1 on validation: 10 s loops beside the goal). None: extend regardless.
+    arrival_free: float | None = 0.1  # m
     # DRL stall recovery (with the shield): moved < stall_distance and turned < stall_turn over the last
     # stall_s short of the target -> pick the open heading nearest the target's bearing (the scan's free
-    # run along the body's corridor, >= escape_free m), turn in place toward it for at most recovery_s at
-    # recovery_w x w_max, then drive it for creep_s at creep_v x v_max; all through the shield. With no
+    # run along the body's corridor, >= escape_free m), turn in place toward it at recovery_w x w_max for
+    # at most recovery_s, or as long as that turn takes plus 0.5 s if longer (g1 at 0.7 rad/s needs 4.5 s
+    # for half a turn), then drive it for creep_s at creep_v x v_max; all through the shield. With no
     # open heading: turn toward the target's side (the other way if the shield blocks it). Then the policy.
     # validation (procedural:1000-1030), short scan: 2.0 s 0.953 / 0.920 / 0.860, 1.5 s 0.960 / 0.927 / 0.873,
     # 1.0 s a collision; exact scan + contact rule: 1.5 s 0.973 / 0.953 / 0.920, 1.0 s 0.987 / 0.953 / 0.967
@@ -61,14 +67,19 @@ class PlannerConfig:
     creep_s: float = 1.0
     creep_v: float = 0.3  # share of v_max
     escape_free: float = 0.4  # m of free run ahead that makes a heading open
-    escape_bias: float = 0.5  # m of free run traded per rad away from the target's bearing
+    # m of free run (capped at 1.5 m) traded per rad away from the target's bearing. 0.5 picked the long
+    # empty corridor the robot had come down over the short open way on past a wall's end (traced: g1 on
+    # procedural:1199, 17 s lost); validation (procedural:1100-1200, 5 bodies x 100) in docs/cerebellum.md
+    escape_bias: float = 1.0
     # The recovery's turn keeps the shield's full margin (rectangles; a disc's turn sweeps nothing). When
     # the shield blocks it, a body that may reverse (Embodiment.v_min < 0; wedged: a corner at the front,
     # no room to swing) backs straight out for at most backup_s at backup_v m/s (capped by |v_min|), the
     # scan behind the drive centre keeping the full margin, then turns again with a fresh recovery_s; at
     # most max_backups times per recovery (Nav2's BackUp behaviour). Otherwise, or after that, it turns the
-    # other way for the rest of the recovery; with that way blocked too (a post beside a corner), it drives
-    # straight ahead for creep_s if the shield lets it (the way a robot wedged beside a post slides out).
+    # other way for the rest of the recovery; with that way blocked too (a post beside a corner), now or
+    # after it has turned some way (it does not turn back again: that swung it to and fro on the spot for
+    # 12 s, traced on procedural:1174), it drives straight ahead for creep_s if the shield lets it (the way
+    # a robot wedged beside a post slides out).
     backup_s: float = 1.5
     backup_v: float = 0.2  # m/s
     max_backups: int = 2
@@ -228,6 +239,9 @@ class DRLPlanner(_Base):
             bearing = math.atan2(goal[1], goal[0])
             heading = self.open_heading(observation.points, bearing)
             self._escape_yaw = None if heading is None else yaw + heading
+            if heading is not None:  # time for the whole turn to the open heading
+                need = abs(heading) / (self.cfg.recovery_w * self.limits[1]) + 0.5
+                self._recovery_left = max(self._recovery_left, int(math.ceil(need / self.cfg.dt)))
             rel = bearing if heading is None else heading
             self._recovery_sign = 1.0 if rel >= 0 else -1.0
             self.recoveries += 1
@@ -273,10 +287,12 @@ class DRLPlanner(_Base):
                             back = self._backup(observation, vel)
                             if back is not None:
                                 return self._finish(back, vel)
-                        # the other way round, for the rest of this recovery
-                        self._recovery_sign = -self._recovery_sign
-                        self._forced_sign = self._recovery_sign
-                        safe = self.shield.filter(observation.points, -desired, vel, strict=strict)
+                        # the other way round, for the rest of this recovery; if it already turned the other
+                        # way after a block, that way is blocked now too
+                        if self._forced_sign is None:
+                            self._recovery_sign = -self._recovery_sign
+                            self._forced_sign = self._recovery_sign
+                            safe = self.shield.filter(observation.points, -desired, vel, strict=strict)
                         if safe[1] == 0.0:  # both ways blocked and no back-up: drive out ahead if that is free
                             ahead = self.shield.filter(observation.points, np.array([self.cfg.creep_v * self.limits[0], 0.0]), vel)
                             if ahead[0] > 0.0:  # the recovery ends in its creep
@@ -311,6 +327,9 @@ class DRLPlanner(_Base):
         reach = self.cfg.arrival_extend
         if reach is None or dist >= reach:
             return self.command(points, goal, vel)
+        if self.cfg.arrival_free is not None and points is not None and len(points):
+            free = float(self.free_runs(points, np.array([math.atan2(goal[1], goal[0])]))[0])
+            reach = max(dist, min(reach, free - self.cfg.arrival_free))
         desired = self.command(points, goal * (reach / dist), vel)
         cap = math.sqrt(2.0 * self.limits[2] * max(dist - 0.5 * self.cfg.goal_tolerance, 0.0))
         desired[0] = min(desired[0], cap)
@@ -356,21 +375,25 @@ class DRLPlanner(_Base):
         self._backup_left = 0
         return None
 
+    def free_runs(self, points: np.ndarray, headings: np.ndarray) -> np.ndarray:
+        """How far (m) the body's front could drive straight along each robot-frame heading before the
+        scan enters its corridor (its width plus 2 cm); inf where nothing does."""
+        pts = np.asarray(points, dtype=np.float64)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        c, s = np.cos(headings)[:, None], np.sin(headings)[:, None]
+        x = c * pts[None, :, 0] + s * pts[None, :, 1]
+        y = -s * pts[None, :, 0] + c * pts[None, :, 1]
+        half = (self.disc if self.disc is not None else self.dims[2]) + 0.02
+        front = self.disc if self.disc is not None else self.dims[0]
+        return np.where((np.abs(y) < half) & (x > 0.0), x, np.inf).min(axis=1, initial=np.inf) - front
+
     def open_heading(self, points: np.ndarray | None, bearing: float) -> float | None:
         """Robot-frame heading (rad) of the best open way out: free run along the body's corridor, capped at
         1.5 m, minus ``escape_bias`` per rad away from ``bearing``; None if no heading has ``escape_free``."""
         if points is None or len(points) == 0:
             return bearing
-        pts = np.asarray(points, dtype=np.float64)
-        pts = pts[np.isfinite(pts).all(axis=1)]
         psi = np.radians(np.arange(-180.0, 180.0, 15.0))
-        c, s = np.cos(psi)[:, None], np.sin(psi)[:, None]
-        x = c * pts[None, :, 0] + s * pts[None, :, 1]
-        y = -s * pts[None, :, 0] + c * pts[None, :, 1]
-        half = (self.disc if self.disc is not None else self.dims[2]) + 0.02
-        front = self.disc if self.disc is not None else self.dims[0]
-        ahead = np.where((np.abs(y) < half) & (x > 0.0), x, np.inf).min(axis=1) - front
-        free = np.minimum(ahead, 1.5)
+        free = np.minimum(self.free_runs(points, psi), 1.5)
         off = np.abs(np.remainder(psi - bearing + np.pi, 2 * np.pi) - np.pi)
         score = np.where(free >= self.cfg.escape_free, free - self.cfg.escape_bias * off, -np.inf)
         k = int(np.argmax(score))
