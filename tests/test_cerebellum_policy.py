@@ -402,8 +402,24 @@ def test_drl_recovery_turns_all_the_way_to_the_open_heading(weights):
     assert abs(math.remainder(yaws[-1] - p._escape_yaw, 2 * math.pi)) < math.radians(10)  # facing it
 
 
+def test_drl_recovery_blocked_in_its_extra_time_hands_back_to_the_policy(weights):
+    """The extra time is for an unobstructed turn: blocked past recovery_s, the recovery ends where it
+    would have ended without it, and the policy drives on; no back-up, no turn the long way round (that
+    left a go2 by a wall in the closed loop)."""
+    body = PRESETS["g1"]  # may back up, sees behind it
+    p = DRLPlanner(body, weights[2])
+    calls = []
+    p.command = lambda points, goal, vel: (calls.append(1), np.zeros(2))[1]
+    stall = int(round(p.cfg.stall_s / p.cfg.dt))
+    cmds, yaws = _turning(p, _dead_end(), (3.0, 0.0), stall + 30, blocked=lambda yaw, w: abs(yaw) >= 1.6 and w * yaw > 0)
+    k = next(i for i, y in enumerate(yaws) if abs(y) >= 1.6)  # where the turn to the way out (behind) is blocked
+    assert k - stall > p.cfg.recovery_s / p.cfg.dt  # the block comes in the extra time
+    side = math.copysign(1.0, yaws[k])
+    assert p.backups == 0 and all(c.w * side >= 0.0 for c in cmds[:k + 5])  # no back-up, no turn back
+    assert p.recoveries == 1 and len(calls) >= stall + (len(cmds) - k - 2)  # the policy drives from the block on
+
 def test_drl_recovery_does_not_swing_to_and_fro_when_both_turns_end_blocked(weights):
-    """A slot that lets the body turn 0.2 rad either way and no farther: the recovery turns one way until
+    """A slot that lets the body turn 0.1 rad either way and no farther: the recovery turns one way until
     blocked, then the other way until blocked, then drives out ahead. It used to turn back again at every
     block, swinging to and fro on the spot for the rest of the recovery."""
     from dataclasses import replace
@@ -413,7 +429,7 @@ def test_drl_recovery_does_not_swing_to_and_fro_when_both_turns_end_blocked(weig
     p.command = lambda points, goal, vel: np.zeros(2)
     world = _wall_ahead(3.0)  # nothing near: only the fake shield blocks
     cmds, yaws = _turning(p, world, (-3.0, 0.5), int(round(p.cfg.stall_s / p.cfg.dt)) + 40,
-                          blocked=lambda yaw, w: (w > 0 and yaw >= 0.2) or (w < 0 and yaw <= -0.2), until_drive=True)
+                          blocked=lambda yaw, w: (w > 0 and yaw >= 0.1) or (w < 0 and yaw <= -0.1), until_drive=True)
     turns = [math.copysign(1.0, c.w) for c in cmds if c.v == 0.0 and abs(c.w) > 1e-9]
     flips = sum(a != b for a, b in zip(turns[:-1], turns[1:], strict=True))
     assert p.recoveries == 1 and flips == 1  # one way, then the other, once

@@ -195,6 +195,7 @@ class DRLPlanner(_Base):
         self.recoveries = 0
         self._poses: list[tuple[float, float, float]] = []
         self._recovery_left = 0
+        self._base_left = 0  # what is left of recovery_s (the allowance without the extension for a long turn)
         self._recovery_sign = 1.0
         self._escape_yaw: float | None = None  # world heading the recovery turns to, then drives
         self._creep_left = 0
@@ -234,7 +235,7 @@ class DRLPlanner(_Base):
         stalled = self._stalled(observation) if self.recover else False
         yaw = observation.pose.yaw
         if stalled and self._recovery_left == 0 and self._creep_left == 0 and self._backup_left == 0 and self._escape_left == 0:
-            self._recovery_left = int(round(self.cfg.recovery_s / self.cfg.dt))
+            self._recovery_left = self._base_left = int(round(self.cfg.recovery_s / self.cfg.dt))
             self._backups, self._forced_sign = 0, None
             bearing = math.atan2(goal[1], goal[0])
             heading = self.open_heading(observation.points, bearing)
@@ -258,6 +259,7 @@ class DRLPlanner(_Base):
             self._escape_left = 0
         if self._recovery_left > 0:
             self._recovery_left -= 1
+            self._base_left -= 1
             w = self.cfg.recovery_w * self.limits[1]
             if self._escape_yaw is not None:
                 err = math.remainder(self._escape_yaw - yaw, 2 * math.pi)
@@ -268,6 +270,7 @@ class DRLPlanner(_Base):
                     if self._forced_sign is None:
                         self._recovery_sign = 1.0 if err > 0 else -1.0
                     w = min(w, abs(err) / self.cfg.dt * 0.5)  # slow down onto the heading
+            ended = False
             if self._recovery_left > 0:
                 desired = np.array([0.0, self._recovery_sign * w])
                 if self.shield is not None:
@@ -276,14 +279,21 @@ class DRLPlanner(_Base):
                     # instead); a disc's turn sweeps nothing
                     strict = self.disc is None
                     safe = self.shield.filter(observation.points, desired, vel, strict=strict)
-                    if safe[1] == 0.0:  # this way round is blocked
+                    if safe[1] == 0.0 and self._base_left <= 0:
+                        # blocked in the time past recovery_s (what a long turn gets): the recovery ends as it
+                        # did before that extension, and the policy drives on from here. Backing up and turning
+                        # the long way round then left a go2 by a wall in the closed loop, where the policy
+                        # drove out
+                        ended = True
+                        self._recovery_left = 0
+                    elif safe[1] == 0.0:  # this way round is blocked
                         if self.can_back_up and self._backups < self.cfg.max_backups:
                             # back out, then turn again with a fresh allowance
                             self._backups += 1
                             self.backups += 1
                             self._forced_sign = None
                             self._backup_left = int(round(self.cfg.backup_s / self.cfg.dt))
-                            self._recovery_left = int(round(self.cfg.recovery_s / self.cfg.dt))
+                            self._recovery_left = self._base_left = int(round(self.cfg.recovery_s / self.cfg.dt))
                             back = self._backup(observation, vel)
                             if back is not None:
                                 return self._finish(back, vel)
@@ -303,12 +313,13 @@ class DRLPlanner(_Base):
                             if arc is not None:  # wedged: edge out along the arcs that gain clearance,
                                 self.escapes += 1  # then turn again with a fresh allowance
                                 self._escape_left = int(round(self.cfg.escape_s / self.cfg.dt)) - 1
-                                self._recovery_left = int(round(self.cfg.recovery_s / self.cfg.dt))
+                                self._recovery_left = self._base_left = int(round(self.cfg.recovery_s / self.cfg.dt))
                                 self._forced_sign = None
                                 return self._finish(arc, vel)
                             # nothing gains: it waits on
                     desired = safe
-                return self._finish(desired, vel)
+                if not ended:
+                    return self._finish(desired, vel)
         if self._creep_left > 0:
             self._creep_left -= 1
             desired = np.array([self.cfg.creep_v * self.limits[0], 0.0])
