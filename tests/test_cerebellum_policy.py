@@ -478,7 +478,8 @@ def test_drl_recovery_backs_out_when_neither_turn_is_free(weights):
 
     body = PRESETS["g1"]  # 0.2 m deep, 0.45 m wide: its front corners swing 0.15 m forward in a 45 deg turn
     assert body.v_min < 0.0
-    p = DRLPlanner(body, weights[2])
+    # the fallback when no place along the axis is searched for a turn that fits (reposition_max=0)
+    p = DRLPlanner(body, weights[2], replace(PlannerConfig(), reposition_max=0.0))
     p.command = lambda points, goal, vel: np.array([body.v_max, 0.0])  # a policy that pushes into the wall
     obs = _obs(_wedge(body))
     cmds = [p.plan(obs, (3.0, 0.5)) for _ in range(int(round(p.cfg.stall_s / p.cfg.dt)) + 10)]  # stall, 1 s of recovery
@@ -499,6 +500,63 @@ def test_drl_recovery_backs_out_when_neither_turn_is_free(weights):
     r.command = p.command
     boxed = np.vstack([_wedge(body), -_wall_ahead(body.l_rear + 0.01, half=1.5, step=0.01)])
     assert all(r.plan(_obs(boxed), (3.0, 0.5)).v >= 0.0 for _ in range(60))
+
+
+def _rect_clearance(body, pose, pts) -> float:
+    """Distance (m) from the body's rectangle at ``pose`` (x, y, yaw) to the nearest world point (0 inside)."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    d = pts - np.array(pose[:2])
+    x, y = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
+    dx = np.maximum.reduce([x - body.l_front, -body.l_rear - x, np.zeros_like(x)])
+    dy = np.maximum(np.abs(y) - body.width / 2, 0.0)
+    return float(np.hypot(dx, dy).min())
+
+
+def _drive(p, body, world_pts, pose, target, steps):
+    """Run ``p`` on a unicycle that executes its commands exactly; the poses it passes through."""
+    poses, vel = [tuple(pose)], (0.0, 0.0)
+    for k in range(steps):
+        x, y, yaw = poses[-1]
+        c, s = math.cos(yaw), math.sin(yaw)
+        d = world_pts - np.array([x, y])
+        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], 1)
+        obs = Observation(np.zeros((8, 8, 3), np.uint8), np.zeros((8, 8), np.float32), Pose2D(x, y, yaw),
+                          CameraSpec(CameraIntrinsics.from_hfov(8, 8, 79.0)), k * p.cfg.dt, points=local, velocity=vel)
+        cmd = p.plan(obs, target)
+        vel = (cmd.v, cmd.w)
+        poses.append((x + cmd.v * c * p.cfg.dt, y + cmd.v * s * p.cfg.dt, yaw + cmd.w * p.cfg.dt))
+    return poses
+
+
+def test_drl_recovery_moves_along_its_axis_to_where_a_blocked_turn_fits(weights):
+    """A 1.2x0.8 robot whose quarter turn toward the target sweeps its front corner into a post, either way
+    round: it backs out along its axis just as far as the turn needs (found by sweeping the footprint), turns
+    the whole way there and never comes inside the shield's margin."""
+    from dataclasses import replace
+
+    from navcore.cerebellum.shield import ShieldConfig
+
+    body = parse_body("1.2x0.8")  # the turn sweeps a 0.72 m circle
+    a = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    post = np.array([0.45, -0.62]) + 0.05 * np.stack([np.cos(a), np.sin(a)], 1)  # inside that circle, right front
+    p = DRLPlanner(body, weights[2])
+    assert not p.turn_clear(post, 0.0, -math.pi / 2) and not p.turn_clear(post, 0.0, 1.5 * math.pi)
+    offset, turn = p.turn_plan(post, -math.pi / 2)
+    assert -p.cfg.reposition_max <= offset < 0.0 and turn == pytest.approx(-math.pi / 2)
+    assert p.turn_clear(post, offset, turn) and not p.turn_clear(post, offset + 0.05, turn)  # the nearest place
+    p.command = lambda points, goal, vel: np.zeros(2)  # a policy that parks
+    poses = _drive(p, body, post, (0.0, 0.0, 0.0), (0.0, -3.0), 80)
+    assert p.recoveries >= 1 and p.repositions == 1
+    facing = [k for k, q in enumerate(poses) if abs(math.remainder(q[2] + math.pi / 2, 2 * math.pi)) < math.radians(10)]
+    assert facing, "it never turned to the target's side"
+    x_turn = poses[facing[0]][0]
+    assert x_turn == pytest.approx(offset, abs=0.03)  # backed out as far as planned, no farther
+    assert min(_rect_clearance(body, q, post) for q in poses) >= ShieldConfig().margin - 0.005
+    # without the search it backs out blindly for the whole back-up (1.5 s), farther than the turn needs
+    q = DRLPlanner(body, weights[2], replace(PlannerConfig(), reposition_max=0.0))
+    q.command = p.command
+    blind = _drive(q, body, post, (0.0, 0.0, 0.0), (0.0, -3.0), 80)
+    assert q.repositions == 0 and min(b[0] for b in blind) < offset - 0.1
 
 
 def test_world_reverses_only_bodies_that_may():

@@ -82,6 +82,14 @@ class PlannerConfig:
     # a robot wedged beside a post slides out).
     backup_s: float = 1.5
     backup_v: float = 0.2  # m/s
+    # A rectangle whose turn to the open heading sweeps a corner into the scan (either way round) first
+    # drives straight, forward at creep_v x v_max or back at backup_v where it may reverse, to the nearest
+    # point along its axis, at most reposition_max m away, from which the whole turn keeps the shield's
+    # margin (the sweep sampled every 2 deg; driving there keeps it too), then turns (the way found, even
+    # the long way round) and drives out as usual. 0: no such manoeuvre. Validation (procedural:1100-1200,
+    # 5 bodies x 100, static): success 0.954 -> 0.966 at 0.3 m (0.960 at 0.6), no collision, 1.2 % quicker
+    # on the episodes both finish, a quarter fewer recoveries.
+    reposition_max: float = 0.3  # m
     max_backups: int = 2
     backup_min_fov_deg: float = 300.0  # a sensor narrower than this cannot see behind the body: no back-up
     # Wedged (both turns, the back-up and the creep refused: the scan a few mm from the footprint on two
@@ -204,6 +212,10 @@ class DRLPlanner(_Base):
         self._backups = 0  # back-ups in the current recovery
         self._forced_sign: float | None = None  # the recovery turns this way after the other was blocked
         self.backups = 0  # back-ups since construction (for logs and tests)
+        self.repositions = 0  # planned moves to where a blocked turn fits (likewise)
+        self._repo_left = 0  # steps left of the move along the axis before the turn
+        self._repo_goal = 0.0  # signed m along the axis from where the recovery began
+        self._repo_from: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.escapes = 0  # escapes from a wedge started since construction (likewise)
         # backing up needs the body's permission and a scan that sees behind it (a forward depth band does not)
         self.can_back_up = embodiment.v_min < 0.0 and embodiment.lidar_fov_deg >= cfg.backup_min_fov_deg
@@ -215,6 +227,7 @@ class DRLPlanner(_Base):
         self._creep_left = 0
         self._backup_left = 0
         self._escape_left = 0
+        self._repo_left = 0
 
     def _stalled(self, observation: Observation) -> bool:
         p = observation.pose
@@ -230,7 +243,7 @@ class DRLPlanner(_Base):
     def plan(self, observation: Observation, target_xy, bev_map=None) -> VelocityCommand:
         goal, vel, dist = self._inputs(observation, target_xy)
         if dist < self.cfg.goal_tolerance:
-            self._recovery_left = self._creep_left = self._backup_left = self._escape_left = 0
+            self._recovery_left = self._creep_left = self._backup_left = self._escape_left = self._repo_left = 0
             return self._stop(vel)
         stalled = self._stalled(observation) if self.recover else False
         yaw = observation.pose.yaw
@@ -247,6 +260,22 @@ class DRLPlanner(_Base):
             self._recovery_sign = 1.0 if rel >= 0 else -1.0
             self.recoveries += 1
             self._poses.clear()
+            if heading is not None and self.cfg.reposition_max > 0.0 and self.shield is not None and self.disc is None:
+                found = self.turn_plan(observation.points, heading)
+                if found is not None and found != (0.0, heading):  # else the turn is free from here: as before
+                    offset, turn = found
+                    self._recovery_sign = self._forced_sign = 1.0 if turn > 0 else -1.0
+                    need = abs(turn) / (self.cfg.recovery_w * self.limits[1]) + 0.5
+                    self._recovery_left = max(self._recovery_left, int(math.ceil(need / self.cfg.dt)))
+                    if offset != 0.0:
+                        self.repositions += 1
+                        speed = self.cfg.creep_v * self.limits[0] if offset > 0 else min(self.cfg.backup_v, -self.embodiment.v_min)
+                        self._repo_goal, self._repo_from = offset, (observation.pose.x, observation.pose.y, yaw)
+                        self._repo_left = int(math.ceil((abs(offset) / speed + 1.0) / self.cfg.dt))
+        if self._repo_left > 0:
+            move = self._reposition(observation, vel)
+            if move is not None:
+                return self._finish(move, vel)
         if self._backup_left > 0:
             back = self._backup(observation, vel)
             if back is not None:
@@ -366,6 +395,75 @@ class DRLPlanner(_Base):
             return None
         k = int(np.argmax(clear))
         return cands[k] if clear[k] >= now + self.cfg.escape_gain else None
+
+    def turn_clear(self, points: np.ndarray | None, offset: float, turn: float) -> bool:
+        """Whether a turn in place by ``turn`` rad (signed) about the drive centre moved ``offset`` m along the
+        body's axis keeps the shield's margin from every scan point (the sweep sampled every 2 deg)."""
+        if points is None or len(points) == 0:
+            return True
+        m = self.shield.cfg.margin if self.shield is not None else 0.0
+        lf, lr, hw = self.dims
+        pts = np.asarray(points, dtype=np.float64) - np.array([offset, 0.0])
+        reach = math.hypot(max(lf, lr), hw) + m
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= reach]
+        if len(pts) == 0:
+            return True
+        phi = np.linspace(0.0, turn, max(2, int(math.ceil(abs(turn) / math.radians(2.0))) + 1))
+        c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+        x = c * pts[None, :, 0] + s * pts[None, :, 1]  # the points in the body frame turned by phi
+        y = -s * pts[None, :, 0] + c * pts[None, :, 1]
+        inside = (x > -lr - m) & (x < lf + m) & (np.abs(y) < hw + m)
+        return not bool(inside.any())
+
+    def turn_plan(self, points: np.ndarray | None, heading: float) -> tuple[float, float] | None:
+        """Where along its axis (signed m, 0 = here) and which way round (signed rad) the body can turn to
+        the robot-frame ``heading`` with the margin kept, nearest first; the short way before the long one
+        at each place. None when no place within ``reposition_max`` (and the straight run to it) works."""
+        turns = [heading, heading - math.copysign(2 * math.pi, heading)]
+        m = self.shield.cfg.margin if self.shield is not None else 0.0
+        lf, lr, _ = self.dims
+        pts = np.zeros((0, 2)) if points is None else np.asarray(points, dtype=np.float64)
+        ahead = float(self.free_runs(pts, np.array([0.0]))[0]) if len(pts) else math.inf
+        if self.can_back_up and len(pts):
+            back = float(self.free_runs(-pts, np.array([0.0]))[0]) + lf - lr
+        else:
+            back = 0.0 if not self.can_back_up else math.inf
+        step = 0.05
+        for k in range(int(round(self.cfg.reposition_max / step)) + 1):
+            for offset in ((0.0,) if k == 0 else (k * step, -k * step)):
+                if offset > 0 and offset > ahead - m or offset < 0 and -offset > back - m:
+                    continue
+                for turn in turns:
+                    if self.turn_clear(points, offset, turn):
+                        return offset, turn
+        return None
+
+    def _reposition(self, observation: Observation, vel: np.ndarray) -> np.ndarray | None:
+        """One step of the straight move to where the blocked turn fits; None (the move over) once there,
+        blocked or out of time: the recovery's turn follows."""
+        self._repo_left -= 1
+        x0, y0, yaw0 = self._repo_from
+        p = observation.pose
+        done = (p.x - x0) * math.cos(yaw0) + (p.y - y0) * math.sin(yaw0)
+        left = self._repo_goal - done
+        if self._repo_left <= 0 or abs(left) < 0.01 or left * self._repo_goal < 0:
+            self._repo_left = 0
+            return None
+        if left > 0:
+            desired = np.array([min(self.cfg.creep_v * self.limits[0], max(abs(left) / self.cfg.dt * 0.5, 0.02)), 0.0])
+            desired = self.shield.filter(observation.points, desired, vel)
+        else:
+            speed = min(self.cfg.backup_v, -self.embodiment.v_min)
+            desired = np.array([-min(speed, max(abs(left) / self.cfg.dt * 0.5, 0.02)), 0.0])
+            pts = observation.points
+            if pts is not None and len(pts):
+                rear = pts[np.asarray(pts)[:, 0] < 0.0]  # as the back-up: the rear keeps the full margin
+                desired = self.shield.filter(rear, desired, vel, strict=True)
+                desired = self.shield.filter(pts, desired, vel)
+        if desired[0] * left > 0.0:
+            return desired
+        self._repo_left = 0
+        return None
 
     def _backup(self, observation: Observation, vel: np.ndarray) -> np.ndarray | None:
         """One back-up step's desired (v, 0) through the shield; None (and the back-up ends) when the rear
