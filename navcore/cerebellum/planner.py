@@ -88,7 +88,7 @@ class PlannerConfig:
     # margin (the sweep sampled every 2 deg; driving there keeps it too), then turns (the way found, even
     # the long way round) and drives out as usual. 0: no such manoeuvre. Validation (procedural:1100-1200,
     # 5 bodies x 100, static): success 0.954 -> 0.966 at 0.3 m (0.960 at 0.6), no collision, 1.2 % quicker
-    # on the episodes both finish, a quarter fewer recoveries.
+    # on the episodes both finish, a fifth fewer recoveries.
     reposition_max: float = 0.3  # m
     max_backups: int = 2
     backup_min_fov_deg: float = 300.0  # a sensor narrower than this cannot see behind the body: no back-up
