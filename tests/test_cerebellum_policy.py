@@ -559,6 +559,34 @@ def test_drl_recovery_moves_along_its_axis_to_where_a_blocked_turn_fits(weights)
     assert q.repositions == 0 and min(b[0] for b in blind) < offset - 0.1
 
 
+def test_shield_inside_the_margin_samples_a_turn_finely_enough_to_see_a_corner_graze():
+    """A go2 3 mm from a point beside its rear corner (inside the 3 cm margin, where a command passes if it
+    comes no closer): a turn sweeps the corner 2 cm between 0.1 s samples, past the point. At 0.1 s the
+    filter let that turn through (it grazed furniture in the closed loop); it now samples every 0.005 s
+    there and what it sends never touches the point."""
+    from dataclasses import replace
+
+    from navcore.cerebellum.features import BodyLimits
+    from navcore.cerebellum.shield import SafetyShield, ShieldConfig
+
+    body = PRESETS["go2"]
+    lim = BodyLimits.from_embodiment(body)
+    a = math.radians(155.0)
+    pt = np.array([[0.374 * math.cos(a), 0.374 * math.sin(a)]])
+    cmd, vel = np.array([0.1, -0.5]), np.zeros(2)  # from standing: a slow turn forward
+
+    def shield(**kw):
+        return SafetyShield(lim.dims, lim.limits, 0.1, cfg=replace(ShieldConfig(), **kw), v_min=body.v_min)
+
+    exact = shield(sim_dt=0.002, fine_dt=0.002)  # the sweep, nearly continuous
+    now = float(exact._distance(pt[:, 0], pt[:, 1]).min())
+    assert 0.0 < now < ShieldConfig().margin
+    assert exact._clearance(pt, cmd[None], vel)[0] < 0.0  # the turn would touch it
+    np.testing.assert_allclose(shield(fine_dt=0.1).filter(pt, cmd, vel), cmd)  # the old sampling missed it
+    sent = shield().filter(pt, cmd, vel)
+    assert exact._clearance(pt, sent[None], vel)[0] > now - 2e-3  # what goes out comes no closer
+
+
 def test_world_reverses_only_bodies_that_may():
     from navcore.cerebellum.world import BatchWorld
 

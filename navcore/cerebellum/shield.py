@@ -40,6 +40,10 @@ class ShieldConfig:
     margin: float = 0.03
     extra_time: float = 0.2  # s simulated after the robot has stopped (sensor and actuation lag)
     sim_dt: float = 0.1  # s between rollout poses
+    # ... and when the footprint is already inside the margin (not in contact), where a command passes if it
+    # comes no closer: between 0.1 s samples a turning corner sweeps ~2 cm, and a go2 started 3 mm from
+    # furniture grazed it there (closed loop, ObjectNav episode 1022); at 0.005 s it sweeps 1 mm
+    fine_dt: float = 0.005
     speed_fractions: tuple[float, ...] = (1.0, 0.7, 0.45, 0.25, 0.1)  # of the desired v, tried in order
     reach: float = 1.0  # m beyond the rollout's travel within which points are checked
     # a scan point inside the footprint is contact (the scan is exact to the map's cells): then only a
@@ -63,14 +67,16 @@ class SafetyShield:
         self.reach = max(self.lf, self.lr, self.wh) + self.limits[0] ** 2 / (2 * self.limits[2]) + cfg.reach
         self.interventions = 0  # commands changed since construction (for logs and tests)
 
-    def _clearance(self, pts: np.ndarray, cmds: np.ndarray, vel: np.ndarray) -> np.ndarray:
-        """Minimum footprint clearance (C,) along each candidate's execute-then-brake rollout."""
+    def _clearance(self, pts: np.ndarray, cmds: np.ndarray, vel: np.ndarray, step: float | None = None) -> np.ndarray:
+        """Minimum footprint clearance (C,) along each candidate's execute-then-brake rollout, sampled every
+        ``step`` s (default ``sim_dt``)."""
         cfg = self.cfg
+        step = cfg.sim_dt if step is None else step
         a_v, a_w = self.limits[2], self.limits[3]
         first = accel_limited(cmds, np.broadcast_to(vel, cmds.shape), self.limits, self.dt, self.v_min)  # (C, 2)
         t_stop = np.maximum(np.abs(first[:, 0]) / a_v, np.abs(first[:, 1]) / a_w)
-        n = int(np.ceil((self.dt + float(t_stop.max()) + cfg.extra_time) / cfg.sim_dt)) + 1
-        x, y, th = execute_then_brake(cmds, vel, self.limits, cfg.sim_dt, self.v_min, n * cfg.sim_dt, self.dt)  # (C, n)
+        n = int(np.ceil((self.dt + float(t_stop.max()) + cfg.extra_time) / step)) + 1
+        x, y, th = execute_then_brake(cmds, vel, self.limits, step, self.v_min, n * step, self.dt)  # (C, n)
         # points in each rollout pose's frame: (C, n, P)
         dx, dy = pts[None, None, :, 0] - x[..., None], pts[None, None, :, 1] - y[..., None]
         c, s = np.cos(th)[..., None], np.sin(th)[..., None]
@@ -97,6 +103,10 @@ class SafetyShield:
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
         return now, self._clearance(pts, np.asarray(cmds, dtype=np.float64), np.asarray(vel, dtype=np.float64))
 
+    def _step(self, now: float) -> float:
+        """Rollout sampling for a footprint ``now`` m from the scan: finer inside the margin."""
+        return self.cfg.fine_dt if 0.0 <= now < self.cfg.margin else self.cfg.sim_dt
+
     def _need(self, now: float) -> float:
         """Clearance a non-strict rollout must keep from ``now``: the margin; inside it, not closer; and
         with a scan point already inside the footprint (contact), only moving away passes."""
@@ -114,11 +124,12 @@ class SafetyShield:
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
         need = self.cfg.margin if strict else self._need(now)
         vel = np.asarray(vel, dtype=np.float64)
-        if self._clearance(pts, desired[None, :], vel)[0] > need:  # the common case: one rollout
+        step = self._step(now)
+        if self._clearance(pts, desired[None, :], vel, step)[0] > need:  # the common case: one rollout
             return desired
         v_des, w_des = float(desired[0]), float(desired[1])
         cands = [(f * v_des, w_des) for f in self.cfg.speed_fractions[1:]] + [(0.0, w_des), (0.0, 0.0)]
-        clear = self._clearance(pts, np.array(cands), vel)
+        clear = self._clearance(pts, np.array(cands), vel, step)
         ok = np.flatnonzero(clear > need)
         self.interventions += 1
         return np.array(cands[int(ok[0]) if len(ok) else len(cands) - 1])
