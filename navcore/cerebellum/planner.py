@@ -455,11 +455,7 @@ class DRLPlanner(_Base):
         else:
             speed = min(self.cfg.backup_v, -self.embodiment.v_min)
             desired = np.array([-min(speed, max(abs(left) / self.cfg.dt * 0.5, 0.02)), 0.0])
-            pts = observation.points
-            if pts is not None and len(pts):
-                rear = pts[np.asarray(pts)[:, 0] < 0.0]  # as the back-up: the rear keeps the full margin
-                desired = self.shield.filter(rear, desired, vel, strict=True)
-                desired = self.shield.filter(pts, desired, vel)
+            desired = self._reverse_filter(observation.points, desired, vel)
         if desired[0] * left > 0.0:
             return desired
         self._repo_left = 0
@@ -469,20 +465,23 @@ class DRLPlanner(_Base):
         """One back-up step's desired (v, 0) through the shield; None (and the back-up ends) when the rear
         is blocked."""
         self._backup_left -= 1
-        desired = np.array([-min(self.cfg.backup_v, -self.embodiment.v_min), 0.0])
-        pts = observation.points
-        if self.shield is not None and pts is not None and len(pts):
-            # the points behind the drive centre (what a straight back-up approaches) keep the full margin,
-            # even if the robot is inside it at the front; and no point may come closer than it is now.
-            # (Letting a pillar beside the rear corner stay inside the margin ratchets closer, a millimetre
-            # per step, and the scan is a few cm off the true outline there: 1.2x0.8 hit a wall doing it.)
-            rear = pts[np.asarray(pts)[:, 0] < 0.0]
-            desired = self.shield.filter(rear, desired, vel, strict=True)
-            desired = self.shield.filter(pts, desired, vel)
+        desired = self._reverse_filter(observation.points, np.array([-min(self.cfg.backup_v, -self.embodiment.v_min), 0.0]), vel)
         if desired[0] < 0.0:
             return desired
         self._backup_left = 0
         return None
+
+    def _reverse_filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """A straight reverse command through the shield: the points behind the drive centre (what it
+        approaches) keep the full margin, even if the robot is inside it at the front; and no point may come
+        closer than it is now. (Letting a pillar beside the rear corner stay inside the margin ratchets
+        closer, a millimetre per step, and the scan is a few cm off the true outline there: 1.2x0.8 hit a
+        wall doing it.)"""
+        if self.shield is None or points is None or len(points) == 0:
+            return desired
+        rear = points[np.asarray(points)[:, 0] < 0.0]
+        desired = self.shield.filter(rear, desired, vel, strict=True)
+        return self.shield.filter(points, desired, vel)
 
     def free_runs(self, points: np.ndarray, headings: np.ndarray) -> np.ndarray:
         """How far (m) the body's front could drive straight along each robot-frame heading before the
