@@ -582,7 +582,9 @@ def test_shield_inside_the_margin_samples_a_turn_finely_enough_to_see_a_corner_g
     now = float(exact._distance(pt[:, 0], pt[:, 1]).min())
     assert 0.0 < now < ShieldConfig().margin
     assert exact._clearance(pt, cmd[None], vel)[0] < 0.0  # the turn would touch it
-    np.testing.assert_allclose(shield(fine_dt=0.1).filter(pt, cmd, vel), cmd)  # the old sampling missed it
+    # the old sampling missed it (with the old 1 mm slack all the way in: the floor alone now refuses it too)
+    np.testing.assert_allclose(shield(fine_dt=0.1, floor=0.0).filter(pt, cmd, vel), cmd)
+    assert shield(fine_dt=0.1).filter(pt, cmd, vel)[1] != cmd[1]
     sent = shield().filter(pt, cmd, vel)
     assert exact._clearance(pt, sent[None], vel)[0] > now - 2e-3  # what goes out comes no closer
 
@@ -694,3 +696,36 @@ def test_drl_recovery_edges_out_of_a_diagonal_wedge_where_everything_else_is_ref
         q = DRLPlanner(b, weights[2])
         arc = q._escape_arc(world, np.zeros(2))
         assert arc is None or arc[0] > 0.0
+
+
+def test_shield_inside_its_floor_lets_nothing_ratchet_closer_along_a_wall():
+    """A g1 creeping forward at a shallow angle toward a wall 16 mm off its front corner: each step comes
+    under a millimetre closer, which the margin's slack lets through. Without the floor that ratchets to
+    contact in a few seconds (a collision on validation); with it the footprint stops at the floor."""
+    from dataclasses import replace
+
+    from navcore.cerebellum.features import BodyLimits
+    from navcore.cerebellum.shield import SafetyShield, ShieldConfig
+
+    body = PRESETS["g1"]
+    lim = BodyLimits.from_embodiment(body)
+    lf, lr, hw = lim.dims
+    th0 = 0.1
+    wall_y = lf * math.sin(th0) + hw * math.cos(th0) + 0.016
+    wall = np.stack([np.arange(-1.0, 4.0, 0.01), np.full(500, wall_y)], axis=1)
+
+    def creep(cfg: ShieldConfig) -> float:
+        shield = SafetyShield(lim.dims, lim.limits, 0.1, cfg=cfg, v_min=body.v_min)
+        x, y, th, vel, least = 0.0, 0.0, th0, np.zeros(2), math.inf
+        for _ in range(60):
+            c, s = math.cos(th), math.sin(th)
+            dx, dy = wall[:, 0] - x, wall[:, 1] - y
+            pts = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
+            least = min(least, float(shield._distance(pts[:, 0], pts[:, 1]).min()))
+            cmd = accel_limited(shield.filter(pts, np.array([0.06, 0.0]), vel), vel, lim.limits, 0.1)
+            x, y, th, vel = x + cmd[0] * 0.1 * math.cos(th), y + cmd[0] * 0.1 * math.sin(th), th + cmd[1] * 0.1, cmd
+        return least
+
+    assert creep(replace(ShieldConfig(), floor=0.0)) < 0.003  # the old rule: a millimetre a step, to the wall
+    cfg = ShieldConfig()
+    assert creep(cfg) > cfg.floor - cfg.slack
