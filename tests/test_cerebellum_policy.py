@@ -582,9 +582,9 @@ def test_shield_inside_the_margin_samples_a_turn_finely_enough_to_see_a_corner_g
     now = float(exact._distance(pt[:, 0], pt[:, 1]).min())
     assert 0.0 < now < ShieldConfig().margin
     assert exact._clearance(pt, cmd[None], vel)[0] < 0.0  # the turn would touch it
-    # the old sampling missed it (with the old 1 mm slack all the way in: the floor alone now refuses it too)
-    np.testing.assert_allclose(shield(fine_dt=0.1, floor=0.0).filter(pt, cmd, vel), cmd)
-    assert shield(fine_dt=0.1).filter(pt, cmd, vel)[1] != cmd[1]
+    coarse = shield(fine_dt=0.1)  # the old sampling, with the old fixed 1 mm of slack, missed it
+    coarse._need = lambda now: min(ShieldConfig().margin, now - 1e-3)
+    np.testing.assert_allclose(coarse.filter(pt, cmd, vel), cmd)
     sent = shield().filter(pt, cmd, vel)
     assert exact._clearance(pt, sent[None], vel)[0] > now - 2e-3  # what goes out comes no closer
 
@@ -698,10 +698,10 @@ def test_drl_recovery_edges_out_of_a_diagonal_wedge_where_everything_else_is_ref
         assert arc is None or arc[0] > 0.0
 
 
-def test_shield_inside_its_floor_lets_nothing_ratchet_closer_along_a_wall():
+def test_shield_inside_the_margin_lets_nothing_ratchet_closer_along_a_wall():
     """A g1 creeping forward at a shallow angle toward a wall 16 mm off its front corner: each step comes
-    under a millimetre closer, which the margin's slack lets through. Without the floor that ratchets to
-    contact in a few seconds (a collision on validation); with it the footprint stops at the floor."""
+    0.6 mm closer, which a fixed 1 mm of slack lets through every time, to contact in a few seconds (a
+    collision on validation). The slack now shrinks with the clearance, and the creep stops short."""
     from dataclasses import replace
 
     from navcore.cerebellum.features import BodyLimits
@@ -714,10 +714,9 @@ def test_shield_inside_its_floor_lets_nothing_ratchet_closer_along_a_wall():
     wall_y = lf * math.sin(th0) + hw * math.cos(th0) + 0.016
     wall = np.stack([np.arange(-1.0, 4.0, 0.01), np.full(500, wall_y)], axis=1)
 
-    def creep(cfg: ShieldConfig) -> float:
-        shield = SafetyShield(lim.dims, lim.limits, 0.1, cfg=cfg, v_min=body.v_min)
+    def creep(shield: SafetyShield) -> float:
         x, y, th, vel, least = 0.0, 0.0, th0, np.zeros(2), math.inf
-        for _ in range(60):
+        for _ in range(100):
             c, s = math.cos(th), math.sin(th)
             dx, dy = wall[:, 0] - x, wall[:, 1] - y
             pts = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
@@ -726,6 +725,11 @@ def test_shield_inside_its_floor_lets_nothing_ratchet_closer_along_a_wall():
             x, y, th, vel = x + cmd[0] * 0.1 * math.cos(th), y + cmd[0] * 0.1 * math.sin(th), th + cmd[1] * 0.1, cmd
         return least
 
-    assert creep(replace(ShieldConfig(), floor=0.0)) < 0.003  # the old rule: a millimetre a step, to the wall
-    cfg = ShieldConfig()
-    assert creep(cfg) > cfg.floor - cfg.slack
+    shield = SafetyShield(lim.dims, lim.limits, 0.1, v_min=body.v_min)
+    fixed = SafetyShield(lim.dims, lim.limits, 0.1, v_min=body.v_min)
+    fixed._need = lambda now: min(ShieldConfig().margin, now - ShieldConfig().slack)  # the old rule
+    assert creep(fixed) < 0.002
+    assert creep(shield) > 0.005
+    # sliding along the wall at the same clearance still passes inside the margin
+    beside = np.stack([np.arange(-1.0, 4.0, 0.01), np.full(500, hw + 0.008)], axis=1)
+    np.testing.assert_allclose(shield.filter(beside, np.array([0.2, 0.0]), np.array([0.2, 0.0])), [0.2, 0.0])

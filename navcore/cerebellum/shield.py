@@ -49,12 +49,12 @@ class ShieldConfig:
     # a scan point inside the footprint is contact (the scan is exact to the map's cells): then only a
     # command whose whole rollout gains this much passes, not one that slides along the obstacle
     contact_gain: float = 0.001
-    # Inside the margin a command may come up to ``slack`` m closer than the footprint is now (the scan's
-    # points are discrete, and sliding along a wall must pass), but not once it is within ``floor`` m: a
-    # shallow creep along a wall came 0.6 mm closer each step, inside the slack every time, from 16 mm to
-    # contact in 2.5 s (g1 on validation map procedural:1264)
+    # Inside the margin a command may come closer than the footprint is now by ``slack`` m times its
+    # clearance over the margin (1 mm at the margin, 0.5 mm at 15 mm: the scan's points are discrete, and
+    # sliding along a wall must pass), so that repeated steps close in geometrically and never reach it.
+    # A fixed 1 mm let a shallow creep along a wall come 0.6 mm closer every step, from 16 mm to contact in
+    # 2.5 s (g1 on validation map procedural:1264); 1 mm down to 15 mm and none below froze robots there
     slack: float = 0.001
-    floor: float = 0.015
 
 
 class SafetyShield:
@@ -114,13 +114,12 @@ class SafetyShield:
         return self.cfg.fine_dt if 0.0 <= now < self.cfg.margin else self.cfg.sim_dt
 
     def _need(self, now: float) -> float:
-        """Clearance a non-strict rollout must keep from ``now``: the margin; inside it, not closer (by more
-        than ``slack`` above ``floor``, by no more than float noise below it: sliding along a wall at the same
-        clearance passes there); and with a scan point already inside the footprint (contact), only moving
-        away by ``contact_gain`` passes."""
+        """Clearance a non-strict rollout must keep from ``now``: the margin; inside it, not closer by more
+        than ``slack`` x now / margin; and with a scan point already inside the footprint (contact), only
+        moving away by ``contact_gain`` passes."""
         if now < 0.0:
             return now + self.cfg.contact_gain
-        return min(self.cfg.margin, now - (self.cfg.slack if now > self.cfg.floor else 1e-5))  # 10 um: float noise
+        return min(self.cfg.margin, now - self.cfg.slack * now / self.cfg.margin)
 
     def filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray, strict: bool = False) -> np.ndarray:
         """Desired (v, w) -> the fastest candidate whose braking rollout keeps the margin (``strict``: even
