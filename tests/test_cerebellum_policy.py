@@ -702,8 +702,6 @@ def test_shield_inside_the_margin_lets_nothing_ratchet_closer_along_a_wall():
     """A g1 creeping forward at a shallow angle toward a wall 16 mm off its front corner: each step comes
     0.6 mm closer, which a fixed 1 mm of slack lets through every time, to contact in a few seconds (a
     collision on validation). The slack now shrinks with the clearance, and the creep stops short."""
-    from dataclasses import replace
-
     from navcore.cerebellum.features import BodyLimits
     from navcore.cerebellum.shield import SafetyShield, ShieldConfig
 
