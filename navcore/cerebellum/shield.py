@@ -11,8 +11,9 @@ accelerations. If the footprint along that rollout comes closer than
 rate at lower speeds, then turning in place, then standing still, and
 returns the first command that keeps the margin. When the robot is already
 closer than the margin, a command passes if it does not bring the footprint
-any closer, so the filter never freezes a robot that can back out of a
-squeeze by turning. With a scan point already inside the footprint (contact:
+any closer (but for a slack that shrinks with the clearance, so that sliding
+along a wall passes and repeated steps cannot ratchet in), so the filter
+never freezes a robot that can back out of a squeeze by turning. With a scan point already inside the footprint (contact:
 the scan is exact), only a command whose rollout moves the body away passes,
 not one that slides along the obstacle at the same overlap.
 
