@@ -731,3 +731,44 @@ def test_shield_inside_the_margin_lets_nothing_ratchet_closer_along_a_wall():
     # sliding along the wall at the same clearance still passes inside the margin
     beside = np.stack([np.arange(-1.0, 4.0, 0.01), np.full(500, hw + 0.008)], axis=1)
     np.testing.assert_allclose(shield.filter(beside, np.array([0.2, 0.0]), np.array([0.2, 0.0])), [0.2, 0.0])
+
+
+def test_drl_recovery_edges_out_of_contact_with_the_filters_own_gain(weights):
+    """A 1.2x0.8 robot backed up beside a post that the 2 deg scan showed late: one point 4 mm inside the
+    right side, walls on the right and ahead on the left (the scan near it, from bench episode 0). No turn,
+    back-up or creep passes, and with an edge-out that wanted 2 mm from one rollout no arc did either: it
+    stood for the rest of the episode. With the filter's own 1 mm it takes an arc out, and the body comes
+    out of contact without anything coming closer."""
+    from dataclasses import replace
+
+    from navcore.cerebellum.planner import PlannerConfig
+    from navcore.cerebellum.world import point_rect_distance
+
+    scan = np.array([
+        (-0.430, -0.494), (-0.396, -0.490), (-0.379, -0.502), (-0.361, -0.516), (-0.316, -0.487), (-0.300, -0.499),
+        (-0.283, -0.511), (-0.244, -0.478), (-0.228, -0.490), (-0.213, -0.501), (-0.178, -0.465), (-0.164, -0.476),
+        (-0.149, -0.487), (-0.129, -0.481), (-0.105, -0.457), (-0.091, -0.468), (-0.076, -0.479), (-0.058, -0.469),
+        (-0.039, -0.444), (-0.024, -0.455), (-0.008, -0.467), (0.008, -0.464), (0.023, -0.444), (0.038, -0.439),
+        (0.056, -0.452), (0.063, -0.396), (0.084, -0.433), (0.665, 0.432), (0.599, 0.419), (0.600, 0.452),
+        (0.578, 0.468), (0.557, 0.484), (0.536, 0.500), (0.515, 0.515), (0.495, 0.530), (0.474, 0.546),
+        (0.454, 0.561), (0.434, 0.576), (0.414, 0.591), (0.393, 0.606), (0.373, 0.621), (0.353, 0.636),
+    ])
+    body = parse_body("1.2x0.8")
+    assert DRLPlanner(body, weights[2], replace(PlannerConfig(), escape_gain=0.002))._escape_arc(scan, np.zeros(2)) is None
+    p = DRLPlanner(body, weights[2])
+    arc = p._escape_arc(scan, np.zeros(2))
+    now, clear = p.shield.clearances(scan, arc[None], np.zeros(2))
+    assert now < 0.0 and clear[0] >= now + p.cfg.escape_gain
+    p.command = lambda points, goal, vel: np.array([0.0, 0.0])  # a policy that has parked
+    pose, vel, dists = np.zeros(3), (0.0, 0.0), []
+    for _ in range(40):
+        c, s_ = math.cos(pose[2]), math.sin(pose[2])
+        rel = scan - pose[:2]
+        pts = np.stack([c * rel[:, 0] + s_ * rel[:, 1], -s_ * rel[:, 0] + c * rel[:, 1]], 1)
+        dists.append(point_rect_distance(pts[:, 0], pts[:, 1], *p.dims).min())
+        cmd = p.plan(_obs(pts, *vel, pose=Pose2D(*pose)), (2.49, 0.23))
+        mid = pose[2] + 0.5 * cmd.w * 0.1
+        pose = pose + (cmd.v * 0.1 * math.cos(mid), cmd.v * 0.1 * math.sin(mid), cmd.w * 0.1)
+        vel = (cmd.v, cmd.w)
+    assert dists[0] < 0.0 and p.escapes >= 1 and max(dists) > 0.0  # in contact at first, then out of it
+    assert min(dists) >= dists[0] - 1e-9

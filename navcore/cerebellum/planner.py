@@ -95,8 +95,11 @@ class PlannerConfig:
     # Wedged (both turns, the back-up and the creep refused: the scan a few mm from the footprint on two
     # sides), it edges out: each step takes the slow arc (creep_v forward, or backup_v back where the body may reverse,
     # at +-0.5 or 1 x recovery_w x w_max) whose braking rollout gains the most clearance, if it gains at
-    # least escape_gain m; otherwise it waits as before.
-    escape_gain: float = 0.002
+    # least escape_gain m; otherwise it waits as before. 1 mm, the filter's own gain for a body in contact
+    # (ShieldConfig.contact_gain): at 2 mm a 1.2x0.8 robot with a scan point 4 mm inside its side (a post
+    # between lidar beams, seen late) had no arc and stood until the episode timed out (bench episode 0);
+    # validation (procedural:1100:1300, 5 bodies x 200): +2 episodes, the rest identical, no collision.
+    escape_gain: float = 0.001
     escape_s: float = 1.0  # at most this long, and only until the scan is escape_clear m off the footprint;
     escape_clear: float = 0.05  # then the recovery turns again with a fresh recovery_s
 
