@@ -477,7 +477,7 @@ class DRLPlanner(_Base):
     def _reverse_filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """A straight reverse command through the shield: the points behind the drive centre (what it
         approaches) keep the full margin, even if the robot is inside it at the front; and no point may come
-        closer than it is now. (Letting a pillar beside the rear corner stay inside the margin ratchets
+        closer than it is now, but for the filter's shrinking slack. (Letting a pillar beside the rear corner stay inside the margin ratchets
         closer, a millimetre per step, and the scan is a few cm off the true outline there: 1.2x0.8 hit a
         wall doing it.)"""
         if self.shield is None or points is None or len(points) == 0:

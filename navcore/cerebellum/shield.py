@@ -13,9 +13,10 @@ returns the first command that keeps the margin. When the robot is already
 closer than the margin, a command passes if it does not bring the footprint
 any closer (but for a slack that shrinks with the clearance, so that sliding
 along a wall passes and repeated steps cannot ratchet in), so the filter
-never freezes a robot that can back out of a squeeze by turning. With a scan point already inside the footprint (contact:
-the scan is exact), only a command whose rollout moves the body away passes,
-not one that slides along the obstacle at the same overlap.
+never freezes a robot that can back out of a squeeze by turning. With a scan
+point already inside the footprint (contact: the scan is exact), only a
+command whose rollout moves the body away passes, not one that slides along
+the obstacle at the same overlap.
 
 It only ever lowers speed and never steers toward anything: the planner
 above it still decides where to go. The cost is one vectorised rollout of a
