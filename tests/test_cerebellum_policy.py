@@ -759,6 +759,7 @@ def test_drl_recovery_edges_out_of_contact_with_the_filters_own_gain(weights):
     arc = p._escape_arc(scan, np.zeros(2))
     now, clear = p.shield.clearances(scan, arc[None], np.zeros(2))
     assert now < 0.0 and clear[0] >= now + p.cfg.escape_gain
+    np.testing.assert_array_equal(p.shield.filter(scan, arc, np.zeros(2)), arc)  # the arc taken passes the filter
     p.command = lambda points, goal, vel: np.array([0.0, 0.0])  # a policy that has parked
     pose, vel, dists = np.zeros(3), (0.0, 0.0), []
     for _ in range(40):
@@ -772,3 +773,19 @@ def test_drl_recovery_edges_out_of_contact_with_the_filters_own_gain(weights):
         vel = (cmd.v, cmd.w)
     assert dists[0] < 0.0 and p.escapes >= 1 and max(dists) > 0.0  # in contact at first, then out of it
     assert min(dists) >= dists[0] - 1e-9
+
+
+def test_the_edge_outs_rollouts_are_sampled_as_the_filter_samples_them(weights):
+    """Inside the margin the filter samples rollouts every 5 ms; the edge-out's ``clearances`` did every
+    0.1 s, where the rear corner of a go2 turning left past a point 17 mm behind it reads 31 mm: an arc that
+    gains nothing looked like a 14 mm gain. Now both measure the same."""
+    body = PRESETS["go2"]
+    p = DRLPlanner(body, weights[2])
+    shield = p.shield
+    post = np.array([[-0.367, -0.155]])  # 17 mm behind the rear right corner
+    arc = np.array([[0.18, 0.6]])  # a slow left arc: the rear swings right, past the post
+    now, clear = shield.clearances(post, arc, np.zeros(2))
+    assert 0.0 < now < shield.cfg.margin
+    fine = shield._clearance(post, arc, np.zeros(2), shield.cfg.fine_dt)[0]
+    coarse = shield._clearance(post, arc, np.zeros(2), shield.cfg.sim_dt)[0]
+    assert clear[0] == pytest.approx(fine) and fine < now + p.cfg.escape_gain < coarse

@@ -379,10 +379,14 @@ class DRLPlanner(_Base):
         return desired
 
     def _escape_arc(self, points: np.ndarray | None, vel: np.ndarray) -> np.ndarray | None:
-        """Wedged (both turns, the back-up and the creep refused): the slow arc, forward or (for a body that
-        may reverse and sees behind it) backward, whose braking rollout takes the footprint farthest from the
-        scan, if that is at least ``escape_gain`` farther than it is now; else None. Every step of it moves
-        away from the nearest points, so it cannot ratchet toward a wall the way a not-closer rule can."""
+        """Wedged (both turns, the back-up and the creep refused): of the slow arcs, forward or (for a body
+        that may reverse and sees behind it) backward, that the filter passes, the one whose braking rollout
+        stops with the footprint farthest from the scan, if that is at least ``escape_gain`` farther than it
+        is now; else None. The rollouts are measured as the filter measures them (every 5 ms inside its
+        margin), so what is sent is what it would pass: measured every 0.1 s, an arc whose corner dipped
+        toward a point between samples could look like a gain (a wheeled robot's back-up arc read 3.6 mm
+        out and gains none). Each step passes the filter, whose slack shrinks with the clearance, so it
+        cannot ratchet toward a wall."""
         if self.shield is None:
             return None
         speeds = [self.cfg.creep_v * self.limits[0]]
@@ -390,14 +394,16 @@ class DRLPlanner(_Base):
             speeds.append(-min(self.cfg.backup_v, -self.embodiment.v_min))
         turns = self.cfg.recovery_w * self.limits[1] * np.array([-1.0, -0.5, 0.5, 1.0])
         cands = np.array([(v, w) for v in speeds for w in turns])
-        measured = self.shield.clearances(points, cands, vel)
+        measured = self.shield.rollouts(points, cands, vel)
         if measured is None:
             return None
-        now, clear = measured
+        now, lowest, end, need = measured
         if now >= self.cfg.escape_clear:
             return None
-        k = int(np.argmax(clear))
-        return cands[k] if clear[k] >= now + self.cfg.escape_gain else None
+        # the arcs the filter passes (sampled as it samples), and of those the one that stops farthest out
+        end = np.where(lowest > need, end, -np.inf)
+        k = int(np.argmax(end))
+        return cands[k] if end[k] >= now + self.cfg.escape_gain else None
 
     def turn_clear(self, points: np.ndarray | None, offset: float, turn: float) -> bool:
         """Whether a turn in place by ``turn`` rad (signed) about the drive centre moved ``offset`` m along the

@@ -78,6 +78,10 @@ class SafetyShield:
     def _clearance(self, pts: np.ndarray, cmds: np.ndarray, vel: np.ndarray, step: float | None = None) -> np.ndarray:
         """Minimum footprint clearance (C,) along each candidate's execute-then-brake rollout, sampled every
         ``step`` s (default ``sim_dt``)."""
+        return self._profile(pts, cmds, vel, step).min(axis=1)
+
+    def _profile(self, pts: np.ndarray, cmds: np.ndarray, vel: np.ndarray, step: float | None = None) -> np.ndarray:
+        """Footprint clearance (C, n) at each pose of each candidate's rollout; the last is where it stops."""
         cfg = self.cfg
         step = cfg.sim_dt if step is None else step
         a_v, a_w = self.limits[2], self.limits[3]
@@ -89,7 +93,7 @@ class SafetyShield:
         dx, dy = pts[None, None, :, 0] - x[..., None], pts[None, None, :, 1] - y[..., None]
         c, s = np.cos(th)[..., None], np.sin(th)[..., None]
         px, py = c * dx + s * dy, -s * dx + c * dy
-        return self._distance(px, py).min(axis=(1, 2))
+        return self._distance(px, py).min(axis=2)
 
     def _distance(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         return footprint_distance(px, py, self.lf, self.lr, self.wh, self.disc)
@@ -105,11 +109,21 @@ class SafetyShield:
     def clearances(self, points: np.ndarray | None, cmds: np.ndarray, vel: np.ndarray) -> tuple[float, np.ndarray] | None:
         """(footprint clearance now, minimum clearance along each (v, w) candidate's braking rollout), or
         None when no scan point is near enough to matter."""
+        found = self.rollouts(points, cmds, vel)
+        return None if found is None else found[:2]
+
+    def rollouts(self, points: np.ndarray | None, cmds: np.ndarray,
+                 vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, float] | None:
+        """(clearance now, minimum clearance along each candidate's braking rollout, clearance where each
+        stops, the clearance ``filter`` requires), sampled as ``filter`` samples (every 5 ms inside the
+        margin), or None when no scan point is near enough to matter. At 0.1 s a turning corner passing a
+        point 17 mm away reads 31 mm along the rollout; at 5 ms, 17 mm."""
         pts = self._nearby(points)
         if len(pts) == 0:
             return None
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
-        return now, self._clearance(pts, np.asarray(cmds, dtype=np.float64), np.asarray(vel, dtype=np.float64))
+        prof = self._profile(pts, np.asarray(cmds, dtype=np.float64), np.asarray(vel, dtype=np.float64), self._step(now))
+        return now, prof.min(axis=1), prof[:, -1], self._need(now)
 
     def _step(self, now: float) -> float:
         """Rollout sampling for a footprint ``now`` m from the scan: finer inside the margin."""
