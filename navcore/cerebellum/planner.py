@@ -94,8 +94,9 @@ class PlannerConfig:
     backup_min_fov_deg: float = 300.0  # a sensor narrower than this cannot see behind the body: no back-up
     # Wedged (both turns, the back-up and the creep refused: the scan a few mm from the footprint on two
     # sides), it edges out: each step takes the slow arc (creep_v forward, or backup_v back where the body may reverse,
-    # at +-0.5 or 1 x recovery_w x w_max) whose braking rollout gains the most clearance, if it gains at
-    # least escape_gain m; otherwise it waits as before. 1 mm, the filter's own gain for a body in contact
+    # at +-0.5 or 1 x recovery_w x w_max) that the filter passes and whose braking rollout stops farthest
+    # from the scan, if that is at least escape_gain m farther than now (the rollouts measured as the filter
+    # measures them); otherwise it waits as before. 1 mm, the filter's own gain for a body in contact
     # (ShieldConfig.contact_gain): at 2 mm a 1.2x0.8 robot with a scan point 4 mm inside its side (a post
     # between lidar beams, seen late) had no arc and stood until the episode timed out (bench episode 0);
     # validation (procedural:1100:1300, 5 bodies x 200): +2 episodes, the rest identical, no collision.
