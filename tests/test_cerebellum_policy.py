@@ -387,9 +387,9 @@ def _turning(p, world: np.ndarray, target, steps: int, yaw0: float = 0.0, blocke
 
 
 def test_drl_recovery_turns_all_the_way_to_the_open_heading(weights):
-    """g1 turns at 0.7 rad/s in a recovery: the way out of a dead end, behind it, takes about 4.5 s, and
-    the 2 s allowance used to end half way round, where the policy parked again. The allowance now covers
-    the turn."""
+    """g1 turns at 1 rad/s in a recovery: the way out of a dead end, behind it, takes over 3 s, and the 2 s
+    allowance used to end part way round, where the policy parked again. The allowance now covers the
+    turn."""
     body = PRESETS["g1"]
     p = DRLPlanner(body, weights[2])
     p.command = lambda points, goal, vel: np.zeros(2)  # a policy that parks in the dead end
@@ -408,15 +408,29 @@ def test_drl_recovery_blocked_in_its_extra_time_hands_back_to_the_policy(weights
     left a go2 by a wall in the closed loop)."""
     body = PRESETS["g1"]  # may back up, sees behind it
     p = DRLPlanner(body, weights[2])
-    calls = []
+    calls, state = [], []
     p.command = lambda points, goal, vel: (calls.append(1), np.zeros(2))[1]
+    plan = p.plan
+
+    def traced(obs, target, bev_map=None):  # the recovery count and the policy's calls after each step
+        cmd = plan(obs, target)
+        state.append((p.recoveries, len(calls), p.backups))
+        return cmd
+    p.plan = traced
     stall = int(round(p.cfg.stall_s / p.cfg.dt))
-    cmds, yaws = _turning(p, _dead_end(), (3.0, 0.0), stall + 30, blocked=lambda yaw, w: abs(yaw) >= 1.6 and w * yaw > 0)
-    k = next(i for i, y in enumerate(yaws) if abs(y) >= 1.6)  # where the turn to the way out (behind) is blocked
+    # blocked 20 deg short of the way out (behind it): at recovery_w x w_max that is past recovery_s
+    block = abs(p.open_heading(_dead_end(), 0.0)) - math.radians(20)
+    cmds, yaws = _turning(p, _dead_end(), (3.0, 0.0), stall + 40, blocked=lambda yaw, w: abs(yaw) >= block and w * yaw > 0)
+    k = next(i for i, y in enumerate(yaws) if abs(y) >= block)  # where the turn to the way out (behind) is blocked
     assert k - stall > p.cfg.recovery_s / p.cfg.dt  # the block comes in the extra time
+    # up to the next stall (the parked policy stalls again: a new recovery, which may back up)
+    end = next((i for i, st in enumerate(state) if st[0] > 1), len(state))
+    assert end - k > 3  # a few of the policy's steps in between
     side = math.copysign(1.0, yaws[k])
-    assert p.backups == 0 and all(c.w * side >= 0.0 for c in cmds[:k + 5])  # no back-up, no turn back
-    assert p.recoveries == 1 and len(calls) >= stall + (len(cmds) - k - 2)  # the policy drives from the block on
+    assert state[end - 1][2] == 0 and all(c.w * side >= 0.0 for c in cmds[:end])  # no back-up, no turn back
+    # the policy drives from the block on: called on every step before the stall and every step after the block
+    assert state[end - 1][1] >= (stall - 1) + (end - 1 - k)
+
 
 def test_drl_recovery_does_not_swing_to_and_fro_when_both_turns_end_blocked(weights):
     """A slot that lets the body turn 0.1 rad either way and no farther: the recovery turns one way until

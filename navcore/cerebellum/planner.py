@@ -54,16 +54,21 @@ class PlannerConfig:
     # DRL stall recovery (with the shield): moved < stall_distance and turned < stall_turn over the last
     # stall_s short of the target -> pick the open heading nearest the target's bearing (the scan's free
     # run along the body's corridor, >= escape_free m), turn in place toward it at recovery_w x w_max for
-    # at most recovery_s, or as long as that turn takes plus 0.5 s if longer (g1 at 0.7 rad/s needs 4.5 s
+    # at most recovery_s, or as long as that turn takes plus 0.5 s if longer (g1 at 1 rad/s needs 3.1 s
     # for half a turn), then drive it for creep_s at creep_v x v_max; all through the shield. With no
     # open heading: turn toward the target's side (the other way if the shield blocks it). Then the policy.
     # validation (procedural:1000-1030), short scan: 2.0 s 0.953 / 0.920 / 0.860, 1.5 s 0.960 / 0.927 / 0.873,
-    # 1.0 s a collision; exact scan + contact rule: 1.5 s 0.973 / 0.953 / 0.920, 1.0 s 0.987 / 0.953 / 0.967
-    stall_s: float = 1.0
-    stall_distance: float = 0.1  # m
+    # 1.0 s a collision; exact scan + contact rule: 1.5 s 0.973 / 0.953 / 0.920, 1.0 s 0.987 / 0.953 / 0.967.
+    # 0.7 s and 0.07 m (the same 0.1 m/s), with the turn at the full w_max instead of 0.7 of it: validation
+    # (procedural:1100-1300, 5 bodies x 200, static) success 956 -> 961 of 1,000, no collision, g1 4-6 %
+    # quicker on the episodes both finish; 0.5 s / 0.05 m lost 3 of 600 (g1, go2, 0.5x0.7), 0.5 s / 0.1 m
+    # stalled robots that were only driving slowly (2,000+ recoveries per 100 episodes), 0.8 s / 0.1 m let a
+    # 0.5x0.7 creep into a corner between lidar beams once (docs/cerebellum.md, "The recovery's timing")
+    stall_s: float = 0.7
+    stall_distance: float = 0.07  # m
     stall_turn: float = 0.35  # rad
     recovery_s: float = 2.0
-    recovery_w: float = 0.7  # share of w_max
+    recovery_w: float = 1.0  # share of w_max
     creep_s: float = 1.0
     creep_v: float = 0.3  # share of v_max
     escape_free: float = 0.4  # m of free run ahead that makes a heading open
