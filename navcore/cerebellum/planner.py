@@ -60,8 +60,8 @@ class PlannerConfig:
     # validation (procedural:1000-1030), short scan: 2.0 s 0.953 / 0.920 / 0.860, 1.5 s 0.960 / 0.927 / 0.873,
     # 1.0 s a collision; exact scan + contact rule: 1.5 s 0.973 / 0.953 / 0.920, 1.0 s 0.987 / 0.953 / 0.967.
     # 0.7 s and 0.07 m (the same 0.1 m/s), with the turn at the full w_max instead of 0.7 of it: validation
-    # (procedural:1100-1300, 5 bodies x 200, static) success 956 -> 961 of 1,000, no collision, g1 4-6 %
-    # quicker on the episodes both finish; 0.5 s / 0.05 m lost 3 of 600 (g1, go2, 0.5x0.7), 0.5 s / 0.1 m
+    # (procedural:1100-1300, 5 bodies x 200, static) success 956 -> 961 of 1,000, no collision, g1 1.079 /
+    # 1.047 -> 1.032 / 1.040 of DWA's time; 0.5 s / 0.05 m lost 3 of 600 (g1, go2, 0.5x0.7), 0.5 s / 0.1 m
     # stalled robots that were only driving slowly (2,000+ recoveries per 100 episodes), 0.8 s / 0.1 m let a
     # 0.5x0.7 creep into a corner between lidar beams once (docs/cerebellum.md, "The recovery's timing")
     stall_s: float = 0.7
