@@ -178,7 +178,8 @@ def test_shield_passes_safe_commands_and_brakes_before_a_wall():
 def test_shield_in_contact_lets_the_body_move_away_but_not_slide_along():
     """A post 5 mm inside the left side near the front (a scan point in the footprint is contact): driving
     straight on, which slides the side along it at the same overlap, is refused; an arc that swings the
-    side off it passes. Outside the footprint but inside the margin, sliding along still passes."""
+    side off it passes. Outside the footprint but inside the margin, sliding along still passes, but not
+    closer than the filter's floor (6 mm), where only moving away does."""
     from navcore.cerebellum.features import BodyLimits
     from navcore.cerebellum.shield import SafetyShield
 
@@ -192,8 +193,11 @@ def test_shield_in_contact_lets_the_body_move_away_but_not_slide_along():
     np.testing.assert_allclose(shield.filter(post, away, slow), away)
     now, rollout = shield.clearances(post, np.stack([slow, away]), slow)
     assert now < 0.0 and rollout[0] <= now + 1e-6 < rollout[1]
-    near = post + np.array([0.0, 0.01])  # 5 mm outside the side
+    near = post + np.array([0.0, 0.015])  # 10 mm outside the side
     np.testing.assert_allclose(shield.filter(near, slow, slow), slow)
+    closer = post + np.array([0.0, 0.009])  # 4 mm outside, under the floor: no slide, but away passes
+    assert shield.filter(closer, slow, slow)[0] == 0.0
+    np.testing.assert_allclose(shield.filter(closer, away, slow), away)
 
 
 def test_the_habitat_disc_turns_in_place_where_its_bounding_square_could_not():
@@ -596,7 +600,7 @@ def test_shield_inside_the_margin_samples_a_turn_finely_enough_to_see_a_corner_g
     now = float(exact._distance(pt[:, 0], pt[:, 1]).min())
     assert 0.0 < now < ShieldConfig().margin
     assert exact._clearance(pt, cmd[None], vel)[0] < 0.0  # the turn would touch it
-    coarse = shield(fine_dt=0.1)  # the old sampling, with the old fixed 1 mm of slack, missed it
+    coarse = shield(fine_dt=0.1, floor=0.0)  # the old sampling, with the old fixed 1 mm of slack, missed it
     coarse._need = lambda now: min(ShieldConfig().margin, now - 1e-3)
     np.testing.assert_allclose(coarse.filter(pt, cmd, vel), cmd)
     sent = shield().filter(pt, cmd, vel)
@@ -716,6 +720,8 @@ def test_shield_inside_the_margin_lets_nothing_ratchet_closer_along_a_wall():
     """A g1 creeping forward at a shallow angle toward a wall 16 mm off its front corner: each step comes
     0.6 mm closer, which a fixed 1 mm of slack lets through every time, to contact in a few seconds (a
     collision on validation). The slack now shrinks with the clearance, and the creep stops short."""
+    from dataclasses import replace
+
     from navcore.cerebellum.features import BodyLimits
     from navcore.cerebellum.shield import SafetyShield, ShieldConfig
 
@@ -738,7 +744,7 @@ def test_shield_inside_the_margin_lets_nothing_ratchet_closer_along_a_wall():
         return least
 
     shield = SafetyShield(lim.dims, lim.limits, 0.1, v_min=body.v_min)
-    fixed = SafetyShield(lim.dims, lim.limits, 0.1, v_min=body.v_min)
+    fixed = SafetyShield(lim.dims, lim.limits, 0.1, cfg=replace(ShieldConfig(), floor=0.0), v_min=body.v_min)
     fixed._need = lambda now: min(ShieldConfig().margin, now - ShieldConfig().slack)  # the old rule
     assert creep(fixed) < 0.002
     assert creep(shield) > 0.005

@@ -13,7 +13,9 @@ returns the first command that keeps the margin. When the robot is already
 closer than the margin, a command passes if it does not bring the footprint
 any closer (but for a slack that shrinks with the clearance, so that sliding
 along a wall passes and repeated steps cannot ratchet in), so the filter
-never freezes a robot that can back out of a squeeze by turning. With a scan
+never freezes a robot that can back out of a squeeze by turning; closer
+than 6 mm only a command that moves away passes (a 2 deg scan can hide a
+wall corner between its beams by a few mm). With a scan
 point already inside the footprint (contact: the scan is exact), only a
 command whose rollout moves the body away passes, not one that slides along
 the obstacle at the same overlap.
@@ -57,6 +59,14 @@ class ShieldConfig:
     # A fixed 1 mm let a shallow creep along a wall come 0.6 mm closer every step, from 16 mm to contact in
     # 2.5 s (g1 on validation map procedural:1264); 1 mm down to 15 mm and none below froze robots there
     slack: float = 0.001
+    # Closer than ``floor`` (but not in contact) a command passes only if, besides coming no closer along the
+    # way (sampled every fine_dt, with the slack), it stops at least contact_gain farther out than it is
+    # now: sliding along a wall a few mm off, a 2 deg scan shows a wall corner
+    # between two beams a little more at every step, and each step passed against the scan it had (a
+    # 0.5x0.7 robot crept into one on validation, procedural:1265, its true clearance 2-3 mm below the
+    # scan's). Validation (procedural:1100-1400, static): g1 unchanged, 1.2x0.8 three episodes fewer of 300,
+    # the creep into the corner a timeout instead (docs/cerebellum.md, "The recovery's timing")
+    floor: float = 0.006
 
 
 class SafetyShield:
@@ -132,10 +142,15 @@ class SafetyShield:
     def _need(self, now: float) -> float:
         """Clearance a non-strict rollout must keep from ``now``: the margin; inside it, not closer by more
         than ``slack`` x now / margin; and with a scan point already inside the footprint (contact), only
-        moving away by ``contact_gain`` passes."""
+        moving away by ``contact_gain`` passes (see also ``_end_need``)."""
         if now < 0.0:
             return now + self.cfg.contact_gain
         return min(self.cfg.margin, now - self.cfg.slack * now / self.cfg.margin)
+
+    def _end_need(self, now: float) -> float:
+        """Clearance a non-strict rollout must stop at: closer than ``floor`` (not in contact), ``contact_gain``
+        farther out than now; otherwise no condition."""
+        return now + self.cfg.contact_gain if 0.0 <= now < self.cfg.floor else -np.inf
 
     def filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray, strict: bool = False) -> np.ndarray:
         """Desired (v, w) -> the fastest candidate whose braking rollout keeps the margin (``strict``: even
@@ -147,12 +162,14 @@ class SafetyShield:
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
         need = self.cfg.margin if strict else self._need(now)
         vel = np.asarray(vel, dtype=np.float64)
+        end_need = -np.inf if strict else self._end_need(now)
         step = self._step(now)
-        if self._clearance(pts, desired[None, :], vel, step)[0] > need:  # the common case: one rollout
+        prof = self._profile(pts, desired[None, :], vel, step)
+        if prof.min() > need and prof[0, -1] >= end_need:  # the common case: one rollout
             return desired
         v_des, w_des = float(desired[0]), float(desired[1])
         cands = [(f * v_des, w_des) for f in self.cfg.speed_fractions[1:]] + [(0.0, w_des), (0.0, 0.0)]
-        clear = self._clearance(pts, np.array(cands), vel, step)
-        ok = np.flatnonzero(clear > need)
+        prof = self._profile(pts, np.array(cands), vel, step)
+        ok = np.flatnonzero((prof.min(axis=1) > need) & (prof[:, -1] >= end_need))
         self.interventions += 1
         return np.array(cands[int(ok[0]) if len(ok) else len(cands) - 1])
