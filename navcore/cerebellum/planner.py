@@ -403,11 +403,11 @@ class DRLPlanner(_Base):
         measured = self.shield.rollouts(points, cands, vel)
         if measured is None:
             return None
-        now, lowest, end, need = measured
+        now, _, end, passes = measured
         if now >= self.cfg.escape_clear:
             return None
         # the arcs the filter passes (sampled as it samples), and of those the one that stops farthest out
-        end = np.where(lowest > need, end, -np.inf)
+        end = np.where(passes, end, -np.inf)
         k = int(np.argmax(end))
         return cands[k] if end[k] >= now + self.cfg.escape_gain else None
 

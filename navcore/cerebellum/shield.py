@@ -123,9 +123,9 @@ class SafetyShield:
         return None if found is None else found[:2]
 
     def rollouts(self, points: np.ndarray | None, cmds: np.ndarray,
-                 vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, float] | None:
+                 vel: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray] | None:
         """(clearance now, minimum clearance along each candidate's braking rollout, clearance where each
-        stops, the clearance ``filter`` requires), sampled as ``filter`` samples (every 5 ms inside the
+        stops, whether ``filter`` passes each), sampled as ``filter`` samples (every 5 ms inside the
         margin), or None when no scan point is near enough to matter. At 0.1 s a turning corner passing a
         point 17 mm away reads 31 mm along the rollout; at 5 ms, 17 mm."""
         pts = self._nearby(points)
@@ -133,7 +133,7 @@ class SafetyShield:
             return None
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
         prof = self._profile(pts, np.asarray(cmds, dtype=np.float64), np.asarray(vel, dtype=np.float64), self._step(now))
-        return now, prof.min(axis=1), prof[:, -1], self._need(now)
+        return now, prof.min(axis=1), prof[:, -1], self._passes(prof, now)
 
     def _step(self, now: float) -> float:
         """Rollout sampling for a footprint ``now`` m from the scan: finer inside the margin."""
@@ -152,6 +152,12 @@ class SafetyShield:
         farther out than now; otherwise no condition."""
         return now + self.cfg.contact_gain if 0.0 <= now < self.cfg.floor else -np.inf
 
+    def _passes(self, prof: np.ndarray, now: float, strict: bool = False) -> np.ndarray:
+        """Which rollouts (rows of a ``_profile``) the filter passes for a footprint ``now`` m from the scan."""
+        if strict:
+            return prof.min(axis=1) > self.cfg.margin
+        return (prof.min(axis=1) > self._need(now)) & (prof[:, -1] >= self._end_need(now))
+
     def filter(self, points: np.ndarray | None, desired: np.ndarray, vel: np.ndarray, strict: bool = False) -> np.ndarray:
         """Desired (v, w) -> the fastest candidate whose braking rollout keeps the margin (``strict``: even
         when the robot is already inside it, so that nothing but standing still passes there)."""
@@ -160,16 +166,12 @@ class SafetyShield:
         if len(pts) == 0:
             return desired
         now = float(self._distance(pts[:, 0], pts[:, 1]).min())
-        need = self.cfg.margin if strict else self._need(now)
         vel = np.asarray(vel, dtype=np.float64)
-        end_need = -np.inf if strict else self._end_need(now)
         step = self._step(now)
-        prof = self._profile(pts, desired[None, :], vel, step)
-        if prof.min() > need and prof[0, -1] >= end_need:  # the common case: one rollout
+        if self._passes(self._profile(pts, desired[None, :], vel, step), now, strict)[0]:  # the common case
             return desired
         v_des, w_des = float(desired[0]), float(desired[1])
         cands = [(f * v_des, w_des) for f in self.cfg.speed_fractions[1:]] + [(0.0, w_des), (0.0, 0.0)]
-        prof = self._profile(pts, np.array(cands), vel, step)
-        ok = np.flatnonzero((prof.min(axis=1) > need) & (prof[:, -1] >= end_need))
+        ok = np.flatnonzero(self._passes(self._profile(pts, np.array(cands), vel, step), now, strict))
         self.interventions += 1
         return np.array(cands[int(ok[0]) if len(ok) else len(cands) - 1])
