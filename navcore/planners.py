@@ -28,7 +28,7 @@ import numpy as np
 
 from navcore.cerebrum.bev import BEVMap
 from navcore.cerebrum.config import PlannerConfig
-from navcore.cerebrum.frontiers import disk_mask, distance_field, traversable_grid
+from navcore.cerebrum.frontiers import disk_mask, distance_field, route_field, traversable_grid
 from navcore.cerebrum.spatial import inflation_radius
 from navcore.embodiment import Embodiment
 from navcore.types import Command, DiscreteAction, Observation, VelocityCommand, wrap_angle
@@ -61,6 +61,8 @@ class FMMFollower:
         self.last_distance = math.inf  # geodesic m from the robot to the goal region
         self._cache_key: tuple | None = None
         self._cache: tuple | None = None
+        self._route: np.ndarray | None = None  # the sub-goals' field for the cached target (``route``)
+        self._src: np.ndarray | None = None  # the cached field's goal region
 
     def field(self, target_xy: tuple[float, float], bev: BEVMap, robot_xy: tuple[float, float]):
         """(grid, distance field from the goal region); cached per map version and target."""
@@ -82,7 +84,20 @@ class FMMFollower:
             if grid.inside(cx, cy) and math.isfinite(field[cy, cx]):
                 break
         self._cache_key, self._cache = key, (grid, field)
+        self._route = None
+        self._src = src if grid.inside(cx, cy) and math.isfinite(field[cy, cx]) else None
         return grid, field
+
+    def route(self, target_xy: tuple[float, float], bev: BEVMap, robot_xy: tuple[float, float]) -> np.ndarray:
+        """The field the velocity planners' sub-goals walk down: travel cost from the same goal region over
+        the same free cells, a metre within ``route_reach`` of the inflated obstacles costing up to
+        ``1 + route_weight`` metres (``field`` itself when the weight is 0 or there is no path)."""
+        grid, field = self.field(target_xy, bev, robot_xy)
+        if self.cfg.route_weight <= 0.0 or self._src is None or grid.clearance is None:
+            return field
+        if self._route is None:
+            self._route = route_field(grid, self._src, self.inflation, self.cfg.route_weight, self.cfg.route_reach)
+        return self._route
 
     def plan(self, observation: Observation, target_xy: tuple[float, float], bev_map: BEVMap | None) -> Command:
         """One discrete action toward the goal region around ``target_xy``.
@@ -196,13 +211,14 @@ class FMMFollower:
         it; short of the target it is moved out to ``distance`` m from the robot on the same bearing (the
         cerebellum bench's rule: ``EpisodeConfig.visible_min``, ``extend_carrot``)."""
         pose = observation.pose
-        grid, field = self.field(target_xy, bev_map, (pose.x, pose.y))
+        grid, geodesic = self.field(target_xy, bev_map, (pose.x, pose.y))
         cx, cy = grid.to_cell(pose.x, pose.y)
-        if not grid.inside(cx, cy) or not math.isfinite(field[cy, cx]):
+        if not grid.inside(cx, cy) or not math.isfinite(geodesic[cy, cx]):
             self.last_status = "unreachable"
             return target_xy
-        self.last_distance = float(field[cy, cx])
-        self.last_status = "at_goal" if field[cy, cx] <= 0 else "ok"
+        self.last_distance = float(geodesic[cy, cx])
+        self.last_status = "at_goal" if geodesic[cy, cx] <= 0 else "ok"
+        field = self.route(target_xy, bev_map, (pose.x, pose.y))
         walked, run = [], 0.0  # (cell, metres down the gradient) of each step
         while run < distance:
             y0, y1 = max(0, cy - 1), min(field.shape[0], cy + 2)

@@ -281,6 +281,10 @@ def summarise(planner: str, body: Embodiment, maps: str, dynamic: bool, rows: li
         # the path to the goal re-descended from the robot every step (EpisodeConfig.replan_subgoal); result
         # files without this field followed the start's path by nearest point
         "subgoal_replan": EpisodeConfig().replan_subgoal,
+        # ... on a field that keeps off walls (EpisodeConfig.route_weight, maps.route_field); result files
+        # without these fields descended the plain geodesic (route_weight 0)
+        "subgoal_route_weight": EpisodeConfig().route_weight,
+        "subgoal_route_reach_m": EpisodeConfig().route_reach,
         "weights": wpath,
         "episode_results": rows,
     }

@@ -23,7 +23,7 @@ from navcore.cerebellum.features import (
     merge_beam_pairs,
     state_vector,
 )
-from navcore.cerebellum.maps import GridMap, MapSpec, descend_path, geodesic_from, resample_polyline
+from navcore.cerebellum.maps import GridMap, MapSpec, descend_path, geodesic_from, resample_polyline, route_field
 from navcore.cerebellum.world import DT, BatchWorld, ScanSpec, point_rect_distance, sample_edt
 
 
@@ -86,6 +86,16 @@ class EpisodeConfig:
     # has strayed into the next corridor is led back round, not at the goal through the wall between
     replan_subgoal: bool = True
     replan_reach: float = 0.3
+    # ... on a field where a metre within route_reach m of the room the drive centre needs costs up to
+    # 1 + route_weight metres (maps.route_field): the path keeps off walls and rounds corners wide, like a
+    # costmap's inflation (the plain geodesic ran 3-5 cm beyond the drive centre's clearance along walls
+    # and round inner corners). 0: the plain geodesic. Start, goal, timeout and the teacher's field still
+    # come from the geodesic, so episode k is the same either way. Validation (procedural:1100-1300, 5
+    # bodies x 200, static, both planners on the same sub-goals): DRL success 958 -> 970 of 1,000, no
+    # collision, time to the old DWA's pooled 0.944 -> 0.940 and 1.011 -> 1.002; DWA 455 -> 458 on the first
+    # set (docs/cerebellum.md, "The route")
+    route_weight: float = 2.0
+    route_reach: float = 0.3
     direct_prob: float = 0.25  # in open rooms, sometimes the goal itself with no path
     path_spacing: float = 0.25  # m between stored path points
     max_path_points: int = 160  # 40 m of path
@@ -238,7 +248,9 @@ class NavEnv:
             if spec.visible_subgoal and cfg.replan_subgoal:
                 if self._next is None:
                     self._next = np.full((self.n, geo.size), -1, dtype=np.int32)
-                self._next[i] = descent_successors(geo)
+                route = geo if cfg.route_weight <= 0.0 else route_field(
+                    grid, (int(gi), int(gj)), pass_clear, cfg.route_weight, cfg.route_reach)
+                self._next[i] = descent_successors(route)
             if spec.dynamic:
                 self._place_people(i, spec, grid)
             self.specs[i] = spec

@@ -84,6 +84,26 @@ def geodesic_from(grid: GridMap, goal_ij: tuple[int, int], clearance: float) -> 
     return out
 
 
+def route_field(grid: GridMap, goal_ij: tuple[int, int], clearance: float, weight: float, reach: float) -> np.ndarray:
+    """Travel cost from a goal cell over the cells :func:`geodesic_from` allows (inf elsewhere): a metre
+    costs ``1 + weight (1 - min(c, reach) / reach)^2`` metres, with ``c = edt - clearance`` the room beyond
+    what the drive centre needs, so that paths descended on it keep off walls and round corners wide, as a
+    costmap's inflation decay does (ROS costmap_2d, Nav2's inflation layer); ``weight`` 0 is the geodesic."""
+    edt = grid.ensure_edt()
+    blocked = edt < clearance
+    room = np.clip((edt - clearance) / max(reach, 1e-6), 0.0, 1.0)
+    speed = 1.0 / (1.0 + weight * (1.0 - room) ** 2)
+    phi = np.ones(grid.shape)
+    phi[goal_ij] = -1.0
+    blocked = blocked.copy()
+    blocked[goal_ij] = False
+    speed[goal_ij] = 1.0
+    d = skfmm.travel_time(np.ma.MaskedArray(phi, blocked), speed, dx=grid.res)
+    out = np.asarray(np.ma.filled(d, np.inf), dtype=np.float64)
+    out[goal_ij] = 0.0
+    return out
+
+
 _NBR = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 
 

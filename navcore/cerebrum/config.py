@@ -97,6 +97,12 @@ class PlannerConfig:
     clearance_weight: float = 0.5  # m of path traded per m of clearance when picking the next cell
     forward_step: float = 0.25  # m; Habitat's move_forward
     window_margin: float = 2.5  # m around robot and goal the planner's FMM covers (the whole map if no path)
+    # The velocity planners' sub-goals (FMMFollower.subgoal) walk down a second field on which a metre
+    # within route_reach m of the inflated obstacles costs up to 1 + route_weight metres, so the carrot
+    # keeps off walls and rounds corners wide (a costmap's inflation decay); 0: the plain geodesic. The
+    # cerebellum bench uses the same rule (navcore.cerebellum.env.EpisodeConfig.route_weight).
+    route_weight: float = 2.0
+    route_reach: float = 0.3  # m
 
 
 @dataclass(frozen=True)
