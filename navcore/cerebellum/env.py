@@ -23,7 +23,14 @@ from navcore.cerebellum.features import (
     merge_beam_pairs,
     state_vector,
 )
-from navcore.cerebellum.maps import GridMap, MapSpec, descend_path, geodesic_from, resample_polyline, route_field
+from navcore.cerebellum.maps import (
+    GridMap,
+    MapSpec,
+    descend_path,
+    geodesic_from,
+    resample_polyline,
+    route_field,
+)
 from navcore.cerebellum.world import DT, BatchWorld, ScanSpec, point_rect_distance, sample_edt
 
 
