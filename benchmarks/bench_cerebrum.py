@@ -5,7 +5,10 @@ simulated VLM, so the trajectory explores), then replays them through a fresh
 spatial layer and times, per step: the BEV update, frontier extraction with
 FMM utilities (robot distance field + segments + J), and the FMM follower's
 plan. Rendering and VLM time are excluded. It also measures how much running
-the FMM on a 2x downsampled grid (10 cm) would change the chosen frontier.
+the FMM on a 2x downsampled grid (10 cm) would change the chosen frontier,
+and what a velocity planner's sub-goal costs per step (``FMMFollower.subgoal``,
+the BEV map changing every step) on the plain geodesic and on the route that
+keeps off walls (``PlannerConfig.route_weight``), in the same run.
 
     .venv/bin/python benchmarks/bench_cerebrum.py [--seed 3] [--steps 150]
 """
@@ -78,6 +81,10 @@ def main() -> None:
     spatial = SpatialLayer(cfg, body, frames[0].pose)
     coarse = SpatialLayer(replace(cfg, frontier=replace(cfg.frontier, fmm_cell=0.10)), body, frames[0].pose)
     planner = FMMFollower(body, cfg.planner)
+    # the sub-goal of a velocity planner (1.5 m on, as SubgoalPlanner asks), on the geodesic and on the route
+    sub_planners = {"geodesic": FMMFollower(body, replace(cfg.planner, route_weight=0.0)),
+                    "route": FMMFollower(body, cfg.planner)}
+    sub_ms: dict[str, list[float]] = {k: [] for k in sub_planners}
     bev_ms, fr_ms, plan_ms, fr_coarse_ms, choice_shift = [], [], [], [], []
     for obs in frames:
         t = time.perf_counter()
@@ -96,6 +103,10 @@ def main() -> None:
             t = time.perf_counter()
             planner.plan(obs, (fr[0].x, fr[0].y), spatial.bev)
             plan_ms.append((time.perf_counter() - t) * 1e3)
+            for name, p in sub_planners.items():
+                t = time.perf_counter()
+                p.subgoal(obs, (fr[0].x, fr[0].y), spatial.bev, 1.5)
+                sub_ms[name].append((time.perf_counter() - t) * 1e3)
 
     h, w = frames[0].depth.shape
     out = {
@@ -109,6 +120,8 @@ def main() -> None:
         "frontiers_fmm_ms_p90": round(pct(fr_ms, 0.9), 2),
         "frontiers_fmm_10cm_ms_median": round(statistics.median(fr_coarse_ms), 2),
         "planner_step_ms_median": round(statistics.median(plan_ms), 2) if plan_ms else None,
+        "subgoal_step_ms_median": {k: round(statistics.median(v), 2) if v else None for k, v in sub_ms.items()},
+        "subgoal_step_ms_p90": {k: round(pct(v, 0.9), 2) if v else None for k, v in sub_ms.items()},
         "chosen_frontier_shift_at_10cm_m_median": round(statistics.median(choice_shift), 3) if choice_shift else None,
         "chosen_frontier_same_at_10cm_share": round(sum(d < 0.3 for d in choice_shift) / len(choice_shift), 3) if choice_shift else None,
         "targets_ms": {"bev_update": 10, "frontiers_fmm": 30},
