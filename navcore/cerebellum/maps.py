@@ -72,16 +72,7 @@ def distance_field(occ: np.ndarray, res: float) -> np.ndarray:
 
 def geodesic_from(grid: GridMap, goal_ij: tuple[int, int], clearance: float) -> np.ndarray:
     """Geodesic distance (m) from a goal cell over cells with ``edt >= clearance``; inf elsewhere."""
-    edt = grid.ensure_edt()
-    blocked = edt < clearance
-    phi = np.ones(grid.shape)
-    phi[goal_ij] = -1.0
-    blocked = blocked.copy()
-    blocked[goal_ij] = False
-    d = skfmm.distance(np.ma.MaskedArray(phi, blocked), dx=grid.res)
-    out = np.asarray(np.ma.filled(d, np.inf), dtype=np.float64)
-    out[goal_ij] = 0.0
-    return out
+    return _front_from(grid, goal_ij, clearance)
 
 
 def route_field(grid: GridMap, goal_ij: tuple[int, int], clearance: float, weight: float, reach: float) -> np.ndarray:
@@ -89,16 +80,24 @@ def route_field(grid: GridMap, goal_ij: tuple[int, int], clearance: float, weigh
     costs ``1 + weight (1 - min(c, reach) / reach)^2`` metres, with ``c = edt - clearance`` the room beyond
     what the drive centre needs, so that paths descended on it keep off walls and round corners wide, as a
     costmap's inflation decay does (ROS costmap_2d, Nav2's inflation layer); ``weight`` 0 is the geodesic."""
-    edt = grid.ensure_edt()
-    blocked = edt < clearance
-    room = np.clip((edt - clearance) / max(reach, 1e-6), 0.0, 1.0)
-    speed = 1.0 / (1.0 + weight * (1.0 - room) ** 2)
+    room = np.clip((grid.ensure_edt() - clearance) / max(reach, 1e-6), 0.0, 1.0)
+    return _front_from(grid, goal_ij, clearance, 1.0 / (1.0 + weight * (1.0 - room) ** 2))
+
+
+def _front_from(grid: GridMap, goal_ij: tuple[int, int], clearance: float, speed: np.ndarray | None = None) -> np.ndarray:
+    """Fast Marching from a goal cell over cells with ``edt >= clearance`` (inf elsewhere): distance, or
+    travel time at ``speed`` per cell."""
+    blocked = grid.ensure_edt() < clearance
+    blocked[goal_ij] = False
     phi = np.ones(grid.shape)
     phi[goal_ij] = -1.0
-    blocked = blocked.copy()
-    blocked[goal_ij] = False
-    speed[goal_ij] = 1.0
-    d = skfmm.travel_time(np.ma.MaskedArray(phi, blocked), speed, dx=grid.res)
+    masked = np.ma.MaskedArray(phi, blocked)
+    if speed is None:
+        d = skfmm.distance(masked, dx=grid.res)
+    else:
+        speed = speed.copy()
+        speed[goal_ij] = 1.0
+        d = skfmm.travel_time(masked, speed, dx=grid.res)
     out = np.asarray(np.ma.filled(d, np.inf), dtype=np.float64)
     out[goal_ij] = 0.0
     return out

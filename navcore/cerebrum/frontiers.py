@@ -138,13 +138,33 @@ def distance_field(grid: TraversableGrid, sources: np.ndarray) -> np.ndarray:
     Unreachable cells are ``inf``. Sources outside the free space still seed
     the front (a goal on an object) but the front only travels through free cells.
     """
+    return _front_field(grid, sources)
+
+
+def route_field(grid: TraversableGrid, sources: np.ndarray, inflation: float, weight: float, reach: float) -> np.ndarray:
+    """Travel cost (m) from the ``sources`` cells over ``grid.free``, a metre costing ``1 + weight (1 -
+    min(c, reach) / reach)^2`` with ``c`` the clearance beyond ``inflation`` (``grid.clearance``): a path down
+    it keeps off the inflated obstacles where there is room, as a costmap's inflation decay does. Unreachable
+    cells are ``inf``, as in :func:`distance_field` (which it is without ``grid.clearance``)."""
+    if grid.clearance is None:
+        return distance_field(grid, sources)
+    room = np.clip((grid.clearance - inflation) / max(reach, 1e-6), 0.0, 1.0)
+    return _front_field(grid, sources, 1.0 / (1.0 + weight * (1.0 - room) ** 2))
+
+
+def _front_field(grid: TraversableGrid, sources: np.ndarray, speed: np.ndarray | None = None) -> np.ndarray:
+    """Fast Marching from ``sources`` over ``grid.free``: distance, or travel time at ``speed`` per cell."""
     free = grid.free | sources
     if not sources.any():
         return np.full(free.shape, np.inf)
     phi = np.where(sources, -1.0, 1.0)
     masked = np.ma.MaskedArray(phi, ~free)
     try:
-        d = skfmm.distance(masked, dx=grid.res)
+        if speed is None:
+            d = skfmm.distance(masked, dx=grid.res)
+        else:
+            speed = np.where(sources, 1.0, speed)
+            d = skfmm.travel_time(masked, speed, dx=grid.res)
     except ValueError:  # no zero contour reachable (all sources masked)
         return np.full(free.shape, np.inf)
     out = np.asarray(np.ma.filled(d, np.inf), dtype=np.float64)  # a plain array when nothing is masked
@@ -153,31 +173,6 @@ def distance_field(grid: TraversableGrid, sources: np.ndarray) -> np.ndarray:
     # skfmm leaves cells cut off from the front at their initial phi: mark them unreachable
     if isinstance(d, np.ma.MaskedArray):
         out[np.ma.getmaskarray(d)] = np.inf
-    out = np.where(out > 0, out, 0.0)
-    out[~free] = np.inf
-    return out
-
-
-def route_field(grid: TraversableGrid, sources: np.ndarray, inflation: float, weight: float, reach: float) -> np.ndarray:
-    """Travel cost (m) from the ``sources`` cells over ``grid.free``, a metre costing ``1 + weight (1 -
-    min(c, reach) / reach)^2`` with ``c`` the clearance beyond ``inflation`` (``grid.clearance``): a path down
-    it keeps off the inflated obstacles where there is room, as a costmap's inflation decay does. Unreachable
-    cells are ``inf``, as in :func:`distance_field`."""
-    free = grid.free | sources
-    if not sources.any() or grid.clearance is None:
-        return distance_field(grid, sources)
-    room = np.clip((grid.clearance - inflation) / max(reach, 1e-6), 0.0, 1.0)
-    speed = 1.0 / (1.0 + weight * (1.0 - room) ** 2)
-    speed[sources] = 1.0
-    phi = np.where(sources, -1.0, 1.0)
-    try:
-        d = skfmm.travel_time(np.ma.MaskedArray(phi, ~free), speed, dx=grid.res)
-    except ValueError:
-        return np.full(free.shape, np.inf)
-    out = np.asarray(np.ma.filled(d, np.inf), dtype=np.float64)  # a plain array when nothing is masked
-    if isinstance(d, np.ma.MaskedArray):
-        out[np.ma.getmaskarray(d)] = np.inf
-    out[sources] = 0.0
     out = np.where(out > 0, out, 0.0)
     out[~free] = np.inf
     return out
