@@ -327,9 +327,41 @@ def test_open_heading_takes_the_short_way_on_over_the_long_way_back():
                      np.stack([xs, np.full_like(xs, -0.3)], 1)])  # right, close
     planner = _AsPlanner(body)
     h = DRLPlanner.open_heading(planner, pts, 0.0)
-    assert h == pytest.approx(math.pi / 2)
+    assert math.pi / 2 - 0.05 < h < math.pi / 2 + 0.2  # left, set a little into the open way
+    assert DRLPlanner.free_runs(planner, pts, np.array([h]))[0] >= planner.cfg.escape_free
     planner.cfg = replace(planner.cfg, escape_bias=0.5)
     assert abs(DRLPlanner.open_heading(planner, pts, 0.0)) > 2.5  # the old trade: back the way it came
+
+def _door(body, angle: float, spare: float, dist: float = 0.6) -> np.ndarray:
+    """Robot-frame points of a wall ``dist`` m ahead along ``angle`` with a door in it, centred on that
+    line, ``spare`` m wider than the corridor the open heading needs (the body's width plus 2 cm); a wall
+    along each side of the robot, and open space behind it."""
+    g = body.width / 2 + 0.02 + spare
+    t = np.arange(-3.0, 3.0, 0.01)
+    t = t[np.abs(t) > g]
+    c, s = math.cos(angle), math.sin(angle)
+    wall = np.stack([dist * c - t * s, dist * s + t * c], 1)
+    xs = np.arange(-3.0, 0.3, 0.02)
+    sides = np.vstack([np.stack([xs, np.full_like(xs, 0.6)], 1), np.stack([xs, np.full_like(xs, -0.6)], 1)])
+    return np.vstack([wall, sides])
+
+
+def test_open_heading_finds_a_door_only_a_few_degrees_wide():
+    """A 0.5x0.7 robot stalled in front of a door at 23 deg from its heading, which it fits within a few
+    degrees (bench procedural:145): searched every 15 deg the door was missed and it turned round to the
+    corridor behind it; now it looks through the door, from its middle."""
+    body = parse_body("0.5x0.7")
+    planner = _AsPlanner(body)
+    pts = _door(body, math.radians(23), spare=0.03, dist=0.5)
+    h, room = DRLPlanner.open_way(planner, pts, 0.0)
+    assert abs(h - math.radians(23)) < math.radians(1.5) and 0.0 < room < math.radians(5)
+    assert DRLPlanner.free_runs(planner, pts, np.array([h]))[0] > 1.5  # through the door
+    assert min(DRLPlanner.free_runs(planner, pts, np.radians([15.0, 30.0]))) < planner.cfg.escape_free  # the old grid's
+    from dataclasses import replace
+
+    planner.cfg = replace(planner.cfg, escape_step_deg=15.0, escape_inset_deg=0.0)
+    assert abs(DRLPlanner.open_heading(planner, pts, 0.0)) > 2.5  # the old search: back down the corridor
+
 
 class _AsPlanner:
     """The attributes DRLPlanner.open_heading reads, without loading weights."""
@@ -342,6 +374,7 @@ class _AsPlanner:
         self.dims, self.limits, self.cfg, self.disc = lim.dims, lim.limits, PlannerConfig(), None
 
     free_runs = DRLPlanner.free_runs
+    open_way = DRLPlanner.open_way
 
 
 def test_drl_recovery_turns_to_the_open_heading_then_drives_out(weights):
@@ -751,6 +784,33 @@ def test_shield_inside_the_margin_lets_nothing_ratchet_closer_along_a_wall():
     # sliding along the wall at the same clearance still passes inside the margin
     beside = np.stack([np.arange(-1.0, 4.0, 0.01), np.full(500, hw + 0.008)], axis=1)
     np.testing.assert_allclose(shield.filter(beside, np.array([0.2, 0.0]), np.array([0.2, 0.0])), [0.2, 0.0])
+
+
+def test_shield_beside_a_wall_drops_a_turn_that_swings_a_corner_into_it():
+    """A g1 driving along a wall 2.4 cm off its left side, its policy asking to turn right, away from the
+    wall toward its goal (validation, procedural:1165): the right turn swings the rear left corner into the
+    wall at every speed and in place, so the filter used to stop the robot at each step; it now drives on
+    straight at the asked speed, which keeps the clearance, and still stops where straight is unsafe too."""
+    from dataclasses import replace
+
+    from navcore.cerebellum.features import BodyLimits
+    from navcore.cerebellum.shield import SafetyShield, ShieldConfig
+
+    body = PRESETS["g1"]
+    lim = BodyLimits.from_embodiment(body)
+    hw = lim.dims[2]
+    wall = np.stack([np.arange(-2.0, 3.0, 0.01), np.full(500, hw + 0.024)], axis=1)
+    vel = np.array([0.2, 0.0])
+    desired = np.array([0.2, -0.4])
+    shield = SafetyShield(lim.dims, lim.limits, 0.1, v_min=body.v_min)
+    out = shield.filter(wall, desired, vel)
+    np.testing.assert_allclose(out, [0.2, 0.0])
+    assert shield.rollouts(wall, out[None, :], vel)[1][0] > 0.02  # the slide keeps its clearance
+    old = SafetyShield(lim.dims, lim.limits, 0.1, cfg=replace(ShieldConfig(), straight=False), v_min=body.v_min)
+    np.testing.assert_allclose(old.filter(wall, desired, vel), [0.0, 0.0])
+    # a wall across the way as well: nothing but standing still passes
+    ahead = np.vstack([wall, np.stack([np.full(60, lim.dims[0] + 0.05), np.arange(-0.3, 0.3, 0.01)], axis=1)])
+    np.testing.assert_allclose(shield.filter(ahead, desired, vel), [0.0, 0.0])
 
 
 def test_drl_recovery_edges_out_of_contact_with_the_filters_own_gain(weights):

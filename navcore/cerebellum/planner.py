@@ -76,6 +76,16 @@ class PlannerConfig:
     # empty corridor the robot had come down over the short open way on past a wall's end (traced: g1 on
     # procedural:1199, 17 s lost); validation (procedural:1100-1200, 5 bodies x 100) in docs/cerebellum.md
     escape_bias: float = 1.0
+    # The open heading is searched every escape_step_deg over the full turn, and then moved up to
+    # escape_inset_deg into the run of open headings it lies in (toward the run's middle); the turn ends
+    # facing it within escape_facing_deg, or within its distance to the run's nearer end if that is less. Searched every
+    # 15 deg with no inset, a door the body fits at a few degrees only was missed: a 0.5x0.7 robot stalled
+    # in one at 0.4 rad from its way through turned round to the corridor behind (bench procedural:145,
+    # 33.5 s against DWA's 10.7 s); and the nearest open heading is the run's edge, where the drive out
+    # along it, begun 10 deg off, meets the door frame
+    escape_step_deg: float = 3.0
+    escape_inset_deg: float = 10.0
+    escape_facing_deg: float = 10.0
     # The recovery's turn keeps the shield's full margin (rectangles; a disc's turn sweeps nothing). When
     # the shield blocks it, a body that may reverse (Embodiment.v_min < 0; wedged: a corner at the front,
     # no room to swing) backs straight out for at most backup_s at backup_v m/s (capped by |v_min|), the
@@ -215,6 +225,7 @@ class DRLPlanner(_Base):
         self._base_left = 0  # what is left of recovery_s (the allowance without the extension for a long turn)
         self._recovery_sign = 1.0
         self._escape_yaw: float | None = None  # world heading the recovery turns to, then drives
+        self._escape_tol = math.radians(self.cfg.escape_facing_deg)  # how near it counts as facing it
         self._creep_left = 0
         self._backup_left = 0
         self._escape_left = 0
@@ -260,8 +271,9 @@ class DRLPlanner(_Base):
             self._recovery_left = self._base_left = int(round(self.cfg.recovery_s / self.cfg.dt))
             self._backups, self._forced_sign = 0, None
             bearing = math.atan2(goal[1], goal[0])
-            heading = self.open_heading(observation.points, bearing)
+            heading, half = self.open_way(observation.points, bearing)
             self._escape_yaw = None if heading is None else yaw + heading
+            self._escape_tol = min(math.radians(self.cfg.escape_facing_deg), half)
             if heading is not None:  # time for the whole turn to the open heading
                 need = abs(heading) / (self.cfg.recovery_w * self.limits[1]) + 0.5
                 self._recovery_left = max(self._recovery_left, int(math.ceil(need / self.cfg.dt)))
@@ -301,7 +313,7 @@ class DRLPlanner(_Base):
             w = self.cfg.recovery_w * self.limits[1]
             if self._escape_yaw is not None:
                 err = math.remainder(self._escape_yaw - yaw, 2 * math.pi)
-                if abs(err) < math.radians(10):  # facing the open heading: drive it
+                if abs(err) < self._escape_tol:  # facing the open heading: drive it
                     self._recovery_left = 0
                     self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt))
                 else:
@@ -511,16 +523,39 @@ class DRLPlanner(_Base):
         return np.where((np.abs(y) < half) & (x > 0.0), x, np.inf).min(axis=1, initial=np.inf) - front
 
     def open_heading(self, points: np.ndarray | None, bearing: float) -> float | None:
-        """Robot-frame heading (rad) of the best open way out: free run along the body's corridor, capped at
-        1.5 m, minus ``escape_bias`` per rad away from ``bearing``; None if no heading has ``escape_free``."""
+        """Robot-frame heading (rad) of the best open way out (``open_way``); None if there is none."""
+        return self.open_way(points, bearing)[0]
+
+    def open_way(self, points: np.ndarray | None, bearing: float) -> tuple[float | None, float]:
+        """The best open way out and how far (rad) it is from the nearer end of its run of open headings.
+
+        Headings every ``escape_step_deg`` are scored by their free run along the body's corridor, capped
+        at 1.5 m, minus ``escape_bias`` per rad away from ``bearing``; open ones have ``escape_free`` m. The
+        best is moved up to ``escape_inset_deg`` toward the middle of its run of open headings, so that a
+        turn that ends a little short of it still looks down the open way. (None, 0) if none is open;
+        (bearing, pi) with no scan."""
         if points is None or len(points) == 0:
-            return bearing
-        psi = np.radians(np.arange(-180.0, 180.0, 15.0))
+            return bearing, math.pi
+        step = math.radians(self.cfg.escape_step_deg)
+        n = max(4, int(round(2 * math.pi / step)))
+        step = 2 * math.pi / n
+        psi = -math.pi + step * np.arange(n)
         free = np.minimum(self.free_runs(points, psi), 1.5)
+        is_open = free >= self.cfg.escape_free
+        if not is_open.any():
+            return None, 0.0
         off = np.abs(np.remainder(psi - bearing + np.pi, 2 * np.pi) - np.pi)
-        score = np.where(free >= self.cfg.escape_free, free - self.cfg.escape_bias * off, -np.inf)
-        k = int(np.argmax(score))
-        return float(psi[k]) if np.isfinite(score[k]) else None
+        k = int(np.argmax(np.where(is_open, free - self.cfg.escape_bias * off, -np.inf)))
+        if is_open.all():
+            return float(psi[k]), math.pi
+        lo = hi = 0  # open steps either side of k, round the circle
+        while is_open[(k - lo - 1) % n]:
+            lo += 1
+        while is_open[(k + hi + 1) % n]:
+            hi += 1
+        shift = float(np.clip(0.5 * (hi - lo) * step, -math.radians(self.cfg.escape_inset_deg), math.radians(self.cfg.escape_inset_deg)))
+        room = min(lo * step + shift, hi * step - shift)  # from the heading to the run's nearer end
+        return math.remainder(float(psi[k]) + shift, 2 * math.pi), max(room, 0.5 * step)
 
     def command(self, points: np.ndarray | None, goal: np.ndarray, vel: np.ndarray) -> np.ndarray:
         """Robot-frame points and goal, current (v, w) -> the policy's desired (v, w) (before the shield and

@@ -8,8 +8,8 @@ rolls out what the robot would really do: one control period of the
 acceleration-limited command, then a full brake (both v and w) at the body's
 accelerations. If the footprint along that rollout comes closer than
 ``margin`` (3 cm) to any obstacle point of the current scan, it tries the same turn
-rate at lower speeds, then turning in place, then standing still, and
-returns the first command that keeps the margin. When the robot is already
+rate at lower speeds, then turning in place, then the speeds without the turn,
+then standing still, and returns the first command that keeps the margin. When the robot is already
 closer than the margin, a command passes if it does not bring the footprint
 any closer (but for a slack that shrinks with the clearance, so that sliding
 along a wall passes and repeated steps cannot ratchet in), so the filter
@@ -20,7 +20,7 @@ point already inside the footprint (contact: the scan is exact), only a
 command whose rollout moves the body away passes, not one that slides along
 the obstacle at the same overlap.
 
-It only ever lowers speed and never steers toward anything: the planner
+It only ever lowers speeds (linear or angular) and never steers toward anything: the planner
 above it still decides where to go. The cost is one vectorised rollout of a
 few candidates over the nearby scan points; one rollout when the command is safe.
 """
@@ -67,6 +67,12 @@ class ShieldConfig:
     # scan's). Validation (procedural:1100-1400, static): g1 unchanged, 1.2x0.8 three episodes fewer of 300,
     # the creep into the corner a timeout instead (docs/cerebellum.md, "The recovery's timing")
     floor: float = 0.006
+    # With neither the desired turn at any of the speeds nor the turn in place passing, try the desired
+    # speeds without the turn (still only lowering speeds: |w| to 0) before standing still. A rectangle
+    # beside a wall swings a corner into it on every turn, so a policy that kept asking to turn away from
+    # the wall, toward its goal, was stopped at every step and crawled on in the stall recovery's creeps
+    # (g1 along a wall 2.4 cm off, procedural:1165 on validation: 13 s at 0.15 m/s)
+    straight: bool = True
 
 
 class SafetyShield:
@@ -171,7 +177,10 @@ class SafetyShield:
         if self._passes(self._profile(pts, desired[None, :], vel, step), now, strict)[0]:  # the common case
             return desired
         v_des, w_des = float(desired[0]), float(desired[1])
-        cands = [(f * v_des, w_des) for f in self.cfg.speed_fractions[1:]] + [(0.0, w_des), (0.0, 0.0)]
+        cands = [(f * v_des, w_des) for f in self.cfg.speed_fractions[1:]] + [(0.0, w_des)]
+        if self.cfg.straight and v_des != 0.0 and w_des != 0.0:
+            cands += [(f * v_des, 0.0) for f in self.cfg.speed_fractions]
+        cands.append((0.0, 0.0))
         ok = np.flatnonzero(self._passes(self._profile(pts, np.array(cands), vel, step), now, strict))
         self.interventions += 1
         return np.array(cands[int(ok[0]) if len(ok) else len(cands) - 1])
