@@ -332,6 +332,7 @@ def test_open_heading_takes_the_short_way_on_over_the_long_way_back():
     planner.cfg = replace(planner.cfg, escape_bias=0.5)
     assert abs(DRLPlanner.open_heading(planner, pts, 0.0)) > 2.5  # the old trade: back the way it came
 
+
 def _door(body, angle: float, spare: float, dist: float = 0.6) -> np.ndarray:
     """Robot-frame points of a wall ``dist`` m ahead along ``angle`` with a door in it, centred on that
     line, ``spare`` m wider than the corridor the open heading needs (the body's width plus 2 cm); a wall

@@ -78,11 +78,11 @@ class PlannerConfig:
     escape_bias: float = 1.0
     # The open heading is searched every escape_step_deg over the full turn, and then moved up to
     # escape_inset_deg into the run of open headings it lies in (toward the run's middle); the turn ends
-    # facing it within escape_facing_deg, or within its distance to the run's nearer end if that is less. Searched every
-    # 15 deg with no inset, a door the body fits at a few degrees only was missed: a 0.5x0.7 robot stalled
-    # in one at 0.4 rad from its way through turned round to the corridor behind (bench procedural:145,
-    # 33.5 s against DWA's 10.7 s); and the nearest open heading is the run's edge, where the drive out
-    # along it, begun 10 deg off, meets the door frame
+    # facing it within escape_facing_deg, or within its distance to the run's nearer end if that is less.
+    # Searched every 15 deg with no inset, a door the body fits at a few degrees only was missed: a 0.5x0.7
+    # robot stalled in one at 0.4 rad from its way through turned round to the corridor behind (bench
+    # procedural:145, 33.5 s against DWA's 10.7 s); and the nearest open heading is the run's edge, where
+    # the drive out along it, begun 10 deg off, meets the door frame (docs/cerebellum.md, "The open heading")
     escape_step_deg: float = 3.0
     escape_inset_deg: float = 10.0
     escape_facing_deg: float = 10.0

@@ -177,10 +177,14 @@ class SafetyShield:
         if self._passes(self._profile(pts, desired[None, :], vel, step), now, strict)[0]:  # the common case
             return desired
         v_des, w_des = float(desired[0]), float(desired[1])
-        cands = [(f * v_des, w_des) for f in self.cfg.speed_fractions[1:]] + [(0.0, w_des)]
-        if self.cfg.straight and v_des != 0.0 and w_des != 0.0:
-            cands += [(f * v_des, 0.0) for f in self.cfg.speed_fractions]
-        cands.append((0.0, 0.0))
-        ok = np.flatnonzero(self._passes(self._profile(pts, np.array(cands), vel, step), now, strict))
         self.interventions += 1
-        return np.array(cands[int(ok[0]) if len(ok) else len(cands) - 1])
+        # the first candidate that passes, in order; the speeds without the turn are rolled out only when
+        # none of the turning ones passes, and standing still is what is left
+        batches = [[(f * v_des, w_des) for f in self.cfg.speed_fractions[1:]] + [(0.0, w_des)]]
+        if self.cfg.straight and v_des != 0.0 and w_des != 0.0:
+            batches.append([(f * v_des, 0.0) for f in self.cfg.speed_fractions])
+        for cands in batches:
+            ok = np.flatnonzero(self._passes(self._profile(pts, np.array(cands), vel, step), now, strict))
+            if len(ok):
+                return np.array(cands[int(ok[0])])
+        return np.zeros(2)
