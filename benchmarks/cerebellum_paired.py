@@ -13,9 +13,11 @@ other planner, one with a stall and a recovery can take two to four times as
 long), so one 30-episode cell cannot resolve a 5 % difference. Each row also
 gives the median of the per-episode time ratios and paired bootstrap 95 %
 intervals (episodes resampled with replacement, a fixed seed): of the ratio of
-mean times and of the success-rate difference a - b.
+mean times and of the success-rate difference a - b. Several map sets given
+together (``--maps procedural-100-200,procedural-200-400``) are pooled, their
+episodes told apart by set.
 
-    .venv/bin/python benchmarks/cerebellum_paired.py [--a drl] [--b dwa] [--maps procedural-0-20]
+    .venv/bin/python benchmarks/cerebellum_paired.py [--a drl] [--b dwa] [--maps procedural-0-20[,TAG...]]
 """
 
 from __future__ import annotations
@@ -44,12 +46,22 @@ def _interval(samples: np.ndarray) -> list[float]:
     return [round(float(np.percentile(samples, 2.5)), 3), round(float(np.percentile(samples, 97.5)), 3)]
 
 
+def _cells(planner: str, robot: str, obstacles: str, maps: str) -> dict | None:
+    """Episode results of one planner's cells, keyed (maps tag, episode); None if a cell is missing.
+    ``maps`` is one tag or several joined by commas (their episodes pooled)."""
+    out: dict = {}
+    for tag in maps.split(","):
+        p = OUT / f"{planner}_{robot}_{obstacles}_{tag}.json"
+        if not p.is_file():
+            return None
+        out.update({(tag, r["episode"]): r for r in json.loads(p.read_text())["episode_results"]})
+    return out
+
+
 def paired(a: str, b: str, robot: str, obstacles: str, maps: str) -> dict | None:
-    pa, pb = OUT / f"{a}_{robot}_{obstacles}_{maps}.json", OUT / f"{b}_{robot}_{obstacles}_{maps}.json"
-    if not (pa.is_file() and pb.is_file()):
+    ra, rb = _cells(a, robot, obstacles, maps), _cells(b, robot, obstacles, maps)
+    if ra is None or rb is None:
         return None
-    ra = {r["episode"]: r for r in json.loads(pa.read_text())["episode_results"]}
-    rb = {r["episode"]: r for r in json.loads(pb.read_text())["episode_results"]}
     both = sorted(k for k in ra if k in rb and ra[k]["success"] and rb[k]["success"])
     row: dict = {"robot": robot, "obstacles": obstacles, "maps": maps, "both_succeeded": len(both)}
     if both:
@@ -70,9 +82,9 @@ def paired(a: str, b: str, robot: str, obstacles: str, maps: str) -> dict | None
         row["success_diff"] = round(float(sa.mean() - sb.mean()), 3)
         idx = _resample(len(common))
         row["success_diff_ci95"] = _interval(sa[idx].mean(axis=1) - sb[idx].mean(axis=1))
-    pt = OUT / f"teacher_{robot}_{obstacles}_{maps}.json"
-    if pt.is_file():
-        solved = [r["episode"] for r in json.loads(pt.read_text())["episode_results"] if r["success"]]
+    rt = _cells("teacher", robot, obstacles, maps)
+    if rt is not None:
+        solved = [k for k, r in rt.items() if r["success"]]
         row["teacher_solved"] = len(solved)
         for name, r in ((a, ra), (b, rb)):
             row[f"{name}_success_where_teacher_succeeded"] = (
@@ -84,7 +96,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--a", default="drl")
     ap.add_argument("--b", default="dwa")
-    ap.add_argument("--maps", default="procedural-0-20", help="the maps tag of the cell files")
+    ap.add_argument("--maps", default="procedural-0-20",
+                    help="the maps tag of the cell files; several joined by commas are pooled")
     args = ap.parse_args()
     rows = [r for robot in ROBOTS for obstacles in ("static", "dynamic")
             if (r := paired(args.a, args.b, robot, obstacles, args.maps)) is not None]

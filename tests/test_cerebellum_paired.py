@@ -38,3 +38,20 @@ def test_paired_rows_give_the_median_ratio_and_intervals_that_hold_the_estimate(
     assert lo < 0.0 < hi
     assert cerebellum_paired.paired("drl", "dwa", "g1", "static", "m") == row  # fixed resampling seed
     assert cerebellum_paired.paired("drl", "dwa", "go2", "static", "m") is None  # no such cells
+
+
+def test_map_sets_given_together_are_pooled_episode_by_episode(tmp_path, monkeypatch):
+    monkeypatch.setattr(cerebellum_paired, "OUT", tmp_path)
+    # the same episode numbers in two sets are different episodes: set m is a quicker than b, set n slower
+    _cell(tmp_path / "drl_g1_static_m.json", [(True, 9.0)] * 10)
+    _cell(tmp_path / "dwa_g1_static_m.json", [(True, 10.0)] * 10)
+    _cell(tmp_path / "drl_g1_static_n.json", [(True, 12.0)] * 5 + [(False, 60.0)] * 5)
+    _cell(tmp_path / "dwa_g1_static_n.json", [(True, 10.0)] * 10)
+    m = cerebellum_paired.paired("drl", "dwa", "g1", "static", "m")
+    n = cerebellum_paired.paired("drl", "dwa", "g1", "static", "n")
+    both = cerebellum_paired.paired("drl", "dwa", "g1", "static", "m,n")
+    assert (m["time_ratio"], n["time_ratio"]) == (0.9, 1.2)
+    assert both["episodes"] == 20 and both["both_succeeded"] == 15
+    assert both["time_ratio"] == pytest.approx((10 * 9.0 + 5 * 12.0) / (15 * 10.0), abs=1e-3)
+    assert both["success_diff"] == pytest.approx(-0.25)
+    assert cerebellum_paired.paired("drl", "dwa", "g1", "static", "m,missing") is None  # a set without cells
