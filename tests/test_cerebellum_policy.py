@@ -379,8 +379,10 @@ class _AsPlanner:
 
 
 def test_drl_recovery_turns_to_the_open_heading_then_drives_out(weights):
+    from dataclasses import replace
+
     body = PRESETS["g1"]
-    p = DRLPlanner(body, weights[2])
+    p = DRLPlanner(body, weights[2], replace(PlannerConfig(), lattice_reach=0.0))  # the open heading alone
     p.command = lambda points, goal, vel: np.zeros(2)  # a policy that parks in the dead end
     pts = _dead_end()
     obs = _obs(pts, pose=Pose2D(0.0, 0.0, 0.0))
@@ -436,7 +438,8 @@ def test_drl_recovery_turns_all_the_way_to_the_open_heading(weights):
     assert p.recoveries == 1 and p._escape_yaw is not None  # one recovery, and it ends driving
     need = abs(math.remainder(p._escape_yaw, 2 * math.pi)) / (p.cfg.recovery_w * body.w_max)
     assert need > p.cfg.recovery_s  # the case: one allowance of recovery_s is not enough
-    assert cmds[-1].v > 0.0 and p._creep_left > 0  # the creep along the open heading (w braking to 0)
+    # the creep along the open heading, or the lattice plan's drive the same way (w braking to 0)
+    assert cmds[-1].v > 0.0 and (p._creep_left > 0 or p._drive is not None)
     assert abs(math.remainder(yaws[-1] - p._escape_yaw, 2 * math.pi)) < math.radians(10)  # facing it
 
 
@@ -870,3 +873,47 @@ def test_the_edge_outs_rollouts_are_sampled_as_the_filter_samples_them(weights):
     fine = shield._clearance(post, arc, np.zeros(2), shield.cfg.fine_dt)[0]
     coarse = shield._clearance(post, arc, np.zeros(2), shield.cfg.sim_dt)[0]
     assert clear[0] == pytest.approx(fine) and fine < now + p.cfg.escape_gain < coarse
+
+
+def _offset_door(door: tuple[float, float], wall_x: float = 1.2, step: float = 0.02) -> np.ndarray:
+    """Robot-frame points: a wall across at ``wall_x`` with a door from y = door[0] to door[1]."""
+    y = np.arange(-3.0, 3.0, step)
+    y = y[(y < door[0]) | (y > door[1])]
+    return np.stack([np.full_like(y, wall_x), y], 1)
+
+
+def _follow(segments, start=(0.0, 0.0, 0.0)):
+    """Poses of turn-in-place-then-drive segments (world heading, m), sampled every degree and centimetre."""
+    x, y, yaw = start
+    out = [(x, y, yaw)]
+    for h, d in segments:
+        turn = math.remainder(h - yaw, 2 * math.pi)
+        for k in range(1, int(abs(math.degrees(turn))) + 2):
+            out.append((x, y, yaw + turn * min(1.0, k / max(abs(math.degrees(turn)), 1.0))))
+        yaw = h
+        for k in range(1, int(d / 0.01) + 2):
+            t = min(d, k * 0.01)
+            out.append((x + t * math.cos(yaw), y + t * math.sin(yaw), yaw))
+        x, y = x + d * math.cos(yaw), y + d * math.sin(yaw)
+    return out
+
+
+def test_drl_lattice_plan_finds_the_way_through_a_door_it_is_not_lined_up_with(weights):
+    """A 1.2x0.8 robot 0.6 m short of a wall whose door (1.0 m for its 0.8 m) is a metre to its left: no
+    straight run leads through the door from here; the lattice on the scan plans turns and drives that take
+    it through without touching the wall, and finds nothing where the door is narrower than the body."""
+    body = parse_body("1.2x0.8")
+    p = DRLPlanner(body, weights[2])
+    wall = _offset_door((0.6, 1.6))
+    goal = np.array([1.4, 1.1])  # in the door (a goal beyond the local grid is taken on its bearing at its edge)
+    # no straight run from here passes the wall (headings that cross it within its extent)
+    through = [a for a in np.radians(np.arange(-65, 66, 1.0)) if p.free_runs(wall, np.array([a]))[0] > 2.0]
+    assert not through
+    segs = p.lattice_plan(wall, goal)
+    assert segs is not None and 2 <= len(segs) <= p.cfg.lattice_segments
+    poses = _follow(segs)
+    x, y, yaw = poses[-1]  # in the door, facing through it, its front 0.3 m past the wall
+    assert x + body.l_front > 1.5 and 0.59 + body.width / 2 <= y <= 1.61 - body.width / 2 and abs(yaw) < 0.1
+    assert math.hypot(poses[-1][0] - goal[0], poses[-1][1] - goal[1]) < 0.4
+    assert min(_rect_clearance(body, q, wall) for q in poses) > 0.0  # never touching it
+    assert p.lattice_plan(_offset_door((0.6, 1.35)), goal) is None  # 0.75 m: no way for a 0.8 m body

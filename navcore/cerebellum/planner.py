@@ -86,6 +86,19 @@ class PlannerConfig:
     escape_step_deg: float = 3.0
     escape_inset_deg: float = 10.0
     escape_facing_deg: float = 10.0
+    # A rectangle whose best open heading lies more than 90 deg from the target's bearing (or that has
+    # none) first plans on a lattice over a local grid of the scan (navcore.cerebellum.feasibility: turns
+    # in place and straight drives, lattice_res m cells within lattice_reach m, the body grown by
+    # lattice_inflate m) a way toward the target, and drives the plan's first lattice_segments turn-and-drive
+    # segments (at the creep's speed, every command through the filter) before the policy drives again;
+    # with no such way, or when the filter refuses a step of it, the recovery goes on as before. Off:
+    # lattice_reach = 0. A robot stalled in front of a door it is not lined up with has no straight open
+    # heading through it, so the open heading was the way back (1.2x0.8 in the generated houses looped
+    # turning round and back every 8-9 s until the timeout).
+    lattice_reach: float = 2.0  # m
+    lattice_res: float = 0.025  # m
+    lattice_inflate: float = 0.0  # m
+    lattice_segments: int = 3
     # The recovery's turn keeps the shield's full margin (rectangles; a disc's turn sweeps nothing). When
     # the shield blocks it, a body that may reverse (Embodiment.v_min < 0; wedged: a corner at the front,
     # no room to swing) backs straight out for at most backup_s at backup_v m/s (capped by |v_min|), the
@@ -221,6 +234,9 @@ class DRLPlanner(_Base):
         self.recover = shield  # the recovery turn comes with the shield (it is what keeps the turn safe)
         self.recoveries = 0
         self._poses: list[tuple[float, float, float]] = []
+        self._plan: list[tuple[float, float]] = []  # (world yaw, m) segments of the lattice plan still to drive
+        self._drive: tuple[float, float, float] | None = None  # the plan's current drive: start x, y and length
+        self.lattice_plans = 0  # recoveries that drove a lattice plan (for logs and tests)
         self._recovery_left = 0
         self._base_left = 0  # what is left of recovery_s (the allowance without the extension for a long turn)
         self._recovery_sign = 1.0
@@ -248,6 +264,7 @@ class DRLPlanner(_Base):
         self._backup_left = 0
         self._escape_left = 0
         self._repo_left = 0
+        self._plan, self._drive = [], None
 
     def _stalled(self, observation: Observation) -> bool:
         p = observation.pose
@@ -264,6 +281,7 @@ class DRLPlanner(_Base):
         goal, vel, dist = self._inputs(observation, target_xy)
         if dist < self.cfg.goal_tolerance:
             self._recovery_left = self._creep_left = self._backup_left = self._escape_left = self._repo_left = 0
+            self._plan, self._drive = [], None
             return self._stop(vel)
         stalled = self._stalled(observation) if self.recover else False
         yaw = observation.pose.yaw
@@ -272,6 +290,14 @@ class DRLPlanner(_Base):
             self._backups, self._forced_sign = 0, None
             bearing = math.atan2(goal[1], goal[0])
             heading, half = self.open_way(observation.points, bearing)
+            self._plan, self._drive = [], None
+            if (self.cfg.lattice_reach > 0.0 and self.disc is None and self.shield is not None
+                    and (heading is None or abs(math.remainder(heading - bearing, 2 * math.pi)) > math.pi / 2)):
+                segs = self.lattice_plan(observation.points, goal)
+                if segs:
+                    self.lattice_plans += 1
+                    self._plan = [(yaw + h, d) for h, d in segs]
+                    heading, half = math.remainder(segs[0][0], 2 * math.pi), math.radians(2.0)
             self._escape_yaw = None if heading is None else yaw + heading
             self._escape_tol = min(math.radians(self.cfg.escape_facing_deg), half)
             if heading is not None:  # time for the whole turn to the open heading
@@ -281,7 +307,8 @@ class DRLPlanner(_Base):
             self._recovery_sign = 1.0 if rel >= 0 else -1.0
             self.recoveries += 1
             self._poses.clear()
-            if heading is not None and self.cfg.reposition_max > 0.0 and self.shield is not None and self.disc is None:
+            if (heading is not None and not self._plan and self.cfg.reposition_max > 0.0 and self.shield is not None
+                    and self.disc is None):
                 found = self.turn_plan(observation.points, heading)
                 if found is not None and found != (0.0, heading):  # else the turn is free from here: as before
                     offset, turn = found
@@ -315,7 +342,11 @@ class DRLPlanner(_Base):
                 err = math.remainder(self._escape_yaw - yaw, 2 * math.pi)
                 if abs(err) < self._escape_tol:  # facing the open heading: drive it
                     self._recovery_left = 0
-                    self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt))
+                    if self._plan:  # the lattice plan's drive, by distance
+                        p = observation.pose
+                        self._drive = (p.x, p.y, self._plan.pop(0)[1])
+                    else:
+                        self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt))
                 else:
                     if self._forced_sign is None:
                         self._recovery_sign = 1.0 if err > 0 else -1.0
@@ -337,6 +368,7 @@ class DRLPlanner(_Base):
                         ended = True
                         self._recovery_left = 0
                     elif safe[1] == 0.0:  # this way round is blocked
+                        self._plan = []  # (a lattice plan's turn too: the recovery goes on as before)
                         if self.can_back_up and self._backups < self.cfg.max_backups:
                             # back out, then turn again with a fresh allowance
                             self._backups += 1
@@ -370,6 +402,17 @@ class DRLPlanner(_Base):
                     desired = safe
                 if not ended:
                     return self._finish(desired, vel)
+        if self._drive is not None:
+            move = self._plan_drive(observation, vel)
+            if move is not None:
+                return self._finish(move, vel)
+            if self._plan:  # turn to the next segment's heading
+                self._escape_yaw, self._escape_tol = self._plan[0][0], math.radians(2.0)
+                err = math.remainder(self._escape_yaw - yaw, 2 * math.pi)
+                need = abs(err) / (self.cfg.recovery_w * self.limits[1]) + 0.5
+                self._recovery_left = self._base_left = int(math.ceil(need / self.cfg.dt))
+                self._recovery_sign, self._forced_sign = (1.0 if err >= 0 else -1.0), None
+                return self.plan(observation, target_xy, bev_map)
         if self._creep_left > 0:
             self._creep_left -= 1
             desired = np.array([self.cfg.creep_v * self.limits[0], 0.0])
@@ -463,6 +506,52 @@ class DRLPlanner(_Base):
                 for turn in turns:
                     if self.turn_clear(points, offset, turn):
                         return offset, turn
+        return None
+
+    def lattice_plan(self, points: np.ndarray | None, goal: np.ndarray) -> list[tuple[float, float]] | None:
+        """Up to ``lattice_segments`` (robot-frame heading, m) turn-then-drive segments of a way from here
+        toward ``goal`` (robot frame; a goal beyond the grid is taken on its bearing at the grid's edge) on the
+        feasibility lattice over a local grid of the scan points; None when there is none."""
+        from navcore.cerebellum.feasibility import feasibility
+        from navcore.cerebellum.maps import GridMap
+
+        if points is None or len(points) == 0:
+            return None
+        pts = np.asarray(points, dtype=np.float64)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        r, res = self.cfg.lattice_reach, self.cfg.lattice_res
+        n = int(round(2 * r / res))
+        occ = np.zeros((n, n), dtype=bool)
+        j = np.floor((pts[:, 0] + r) / res).astype(np.int64)
+        i = np.floor((pts[:, 1] + r) / res).astype(np.int64)
+        inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
+        occ[i[inside], j[inside]] = True
+        d = float(np.hypot(goal[0], goal[1]))
+        edge = r - 0.3
+        g = goal if d <= edge else goal * (edge / d)
+        found = feasibility(GridMap(occ, res, (-r, -r)), self.dims, (0.0, 0.0, 0.0), (float(g[0]), float(g[1])),
+                            goal_radius=0.3, inflate=self.cfg.lattice_inflate, return_path=True)
+        if not found.feasible or not found.path:
+            return None
+        segs = [(math.remainder(b[2], 2 * math.pi), math.hypot(b[0] - a[0], b[1] - a[1]))
+                for a, b in zip(found.path, found.path[1:], strict=False)]
+        segs = [sg for sg in segs if sg[1] > 0.5 * res]  # the drives (a turn's poses share a cell)
+        return segs[: self.cfg.lattice_segments] or None
+
+    def _plan_drive(self, observation: Observation, vel: np.ndarray) -> np.ndarray | None:
+        """One step of the lattice plan's straight drive, at the creep's speed and slowing onto its end, through
+        the filter; None once it is driven (or refused: then the rest of the plan is dropped)."""
+        x0, y0, length = self._drive
+        p = observation.pose
+        left = length - math.hypot(p.x - x0, p.y - y0)
+        if left < 0.01:
+            self._drive = None
+            return None
+        desired = np.array([min(self.cfg.creep_v * self.limits[0], max(left / self.cfg.dt * 0.5, 0.02)), 0.0])
+        desired = self.shield.filter(observation.points, desired, vel)
+        if desired[0] > 0.0:
+            return desired
+        self._drive, self._plan = None, []
         return None
 
     def _reposition(self, observation: Observation, vel: np.ndarray) -> np.ndarray | None:
