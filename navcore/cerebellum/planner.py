@@ -17,7 +17,9 @@ import numpy as np
 
 from navcore.cerebellum.crowd import CrowdConfig, CrowdGuard
 from navcore.cerebellum.dwa import DWA, DWAConfig
+from navcore.cerebellum.feasibility import feasibility
 from navcore.cerebellum.features import BodyLimits, action_to_velocity, sector_points, state_vector
+from navcore.cerebellum.maps import GridMap
 from navcore.cerebellum.policy import NumpyPolicy
 from navcore.cerebellum.shield import SafetyShield
 from navcore.cerebellum.world import DT, accel_limited
@@ -334,6 +336,16 @@ class DRLPlanner(_Base):
             if arc is not None:
                 return self._finish(arc, vel)
             self._escape_left = 0
+        if self._drive is not None:
+            move = self._plan_drive(observation, vel)
+            if move is not None:
+                return self._finish(move, vel)
+            if self._plan:  # driven: turn to the next segment's heading (the recovery's turn, below)
+                self._escape_yaw, self._escape_tol = self._plan[0][0], math.radians(2.0)
+                err = math.remainder(self._escape_yaw - yaw, 2 * math.pi)
+                need = abs(err) / (self.cfg.recovery_w * self.limits[1]) + 0.5
+                self._recovery_left = self._base_left = int(math.ceil(need / self.cfg.dt))
+                self._recovery_sign, self._forced_sign = (1.0 if err >= 0 else -1.0), None
         if self._recovery_left > 0:
             self._recovery_left -= 1
             self._base_left -= 1
@@ -342,9 +354,12 @@ class DRLPlanner(_Base):
                 err = math.remainder(self._escape_yaw - yaw, 2 * math.pi)
                 if abs(err) < self._escape_tol:  # facing the open heading: drive it
                     self._recovery_left = 0
-                    if self._plan:  # the lattice plan's drive, by distance
+                    if self._plan:  # the lattice plan's drive, by distance, from this step on
                         p = observation.pose
                         self._drive = (p.x, p.y, self._plan.pop(0)[1])
+                        move = self._plan_drive(observation, vel)
+                        if move is not None:
+                            return self._finish(move, vel)
                     else:
                         self._creep_left = int(round(self.cfg.creep_s / self.cfg.dt))
                 else:
@@ -402,17 +417,6 @@ class DRLPlanner(_Base):
                     desired = safe
                 if not ended:
                     return self._finish(desired, vel)
-        if self._drive is not None:
-            move = self._plan_drive(observation, vel)
-            if move is not None:
-                return self._finish(move, vel)
-            if self._plan:  # turn to the next segment's heading
-                self._escape_yaw, self._escape_tol = self._plan[0][0], math.radians(2.0)
-                err = math.remainder(self._escape_yaw - yaw, 2 * math.pi)
-                need = abs(err) / (self.cfg.recovery_w * self.limits[1]) + 0.5
-                self._recovery_left = self._base_left = int(math.ceil(need / self.cfg.dt))
-                self._recovery_sign, self._forced_sign = (1.0 if err >= 0 else -1.0), None
-                return self.plan(observation, target_xy, bev_map)
         if self._creep_left > 0:
             self._creep_left -= 1
             desired = np.array([self.cfg.creep_v * self.limits[0], 0.0])
@@ -512,9 +516,6 @@ class DRLPlanner(_Base):
         """Up to ``lattice_segments`` (robot-frame heading, m) turn-then-drive segments of a way from here
         toward ``goal`` (robot frame; a goal beyond the grid is taken on its bearing at the grid's edge) on the
         feasibility lattice over a local grid of the scan points; None when there is none."""
-        from navcore.cerebellum.feasibility import feasibility
-        from navcore.cerebellum.maps import GridMap
-
         if points is None or len(points) == 0:
             return None
         pts = np.asarray(points, dtype=np.float64)
