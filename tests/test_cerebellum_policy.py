@@ -917,3 +917,22 @@ def test_drl_lattice_plan_finds_the_way_through_a_door_it_is_not_lined_up_with(w
     assert math.hypot(poses[-1][0] - goal[0], poses[-1][1] - goal[1]) < 0.4
     assert min(_rect_clearance(body, q, wall) for q in poses) > 0.0  # never touching it
     assert p.lattice_plan(_offset_door((0.6, 1.35)), goal) is None  # 0.75 m: no way for a 0.8 m body
+
+
+def test_drl_lattice_plan_hands_one_segment_to_the_next_within_one_scan(weights):
+    """Where a lattice plan's drive ends, the same control period starts the turn to the next segment's
+    heading (a turn in place, the recovery's) and feeds the moving-obstacle tracker that period's scan once
+    (handing over by re-entering plan() fed it twice, its clock pushed a period ahead)."""
+    body = PRESETS["go2"]
+    p = DRLPlanner(body, weights[2])
+    seen = []
+    update = p.crowd.tracker.update
+    p.crowd.tracker.update = lambda pts, pose, t, dt=0.1: (seen.append(t), update(pts, pose, t, dt))[1]
+    world = _offset_door((0.6, 1.6), wall_x=3.0)  # nothing near
+    p._drive, p._plan = (-0.5, 0.0, 0.5), [(math.pi / 2, 0.8)]  # driven 0.5 m of 0.5: the next is a left turn
+    cmd = p.plan(_obs(world, 0.0, 0.0), (2.5, 0.0))
+    assert seen == [0.0]
+    assert p._drive is None and p._escape_yaw == pytest.approx(math.pi / 2) and p._plan == [(math.pi / 2, 0.8)]
+    assert cmd.v == 0.0 and cmd.w > 0.0  # turning in place toward it
+    cmds = [p.plan(_obs(world, 0.0, cmd.w, pose=Pose2D(0.0, 0.0, math.pi / 2)), (2.5, 0.0))]
+    assert p._drive is not None and not p._plan and cmds[0].v > 0.0  # facing it: the drive starts at once
