@@ -70,12 +70,14 @@ def sample_edt(edt: np.ndarray, origin: np.ndarray, res: float, x: np.ndarray, y
 
 
 def grid_ray_entry(edt: np.ndarray, grid: np.ndarray, origin: np.ndarray, res: float, x: np.ndarray,
-                   y: np.ndarray, cx: np.ndarray, cy: np.ndarray, start: np.ndarray, max_cells: int = 12) -> np.ndarray:
+                   y: np.ndarray, cx: np.ndarray, cy: np.ndarray, start: np.ndarray, max_cells: int = 12,
+                   return_end: bool = False):
     """Where rays enter their first occupied cell (``edt < 0``, or off the grid), walking the cells they cross.
 
     ``edt`` is (G, H, W); one ray per row of the rest: the index of its grid, its origin x, y, unit direction
     cx, cy and the range ``start`` where the walk begins (a point in free space); ``origin`` (G, 2). Returns
-    ranges from the ray origin; inf for rays that meet no occupied cell within ``max_cells`` cells.
+    ranges from the ray origin; inf for rays that meet no occupied cell within ``max_cells`` cells (with
+    ``return_end``, also the range where each walk ended: where a ray that met nothing may go on from).
     """
     n, (_, h, w) = len(grid), edt.shape
     gx = (x + start * cx - origin[grid, 0]) / res  # start point in cell units
@@ -101,7 +103,7 @@ def grid_ray_entry(edt: np.ndarray, grid: np.ndarray, origin: np.ndarray, res: f
         i = np.where(go_x, i, i + step_i)
         next_x = np.where(go_x, next_x + dx, next_x)
         next_y = np.where(go_x, next_y, next_y + dy)
-    return hit
+    return (hit, entry) if return_end else hit
 
 
 class BatchWorld:
@@ -154,25 +156,47 @@ class BatchWorld:
         t = np.zeros_like(ang)
         t_free = np.zeros_like(ang)  # the last sample known to be in free space
         done = np.zeros(ang.shape, dtype=bool)
+        final = np.zeros(ang.shape, dtype=bool)  # finished on an occupied cell's edge
         stop = 0.6 * self.res
-        for _ in range(sp.iterations):
-            d = sample_edt(edt, origin, self.res, x + t * cx, y + t * cy)
-            hit = d < stop
-            done |= hit
-            t_free = np.where(done, t_free, t)
-            # a nearest-cell lookup can be off by ~0.7 cell: step a little less than the distance
-            t = np.where(done, t, t + np.maximum(d - 0.7 * self.res, 0.5 * self.res))
-            done |= t >= sp.range
-            if done.all():
+        rounds = 3 if sp.exact else 1
+        for rnd in range(rounds):
+            for _ in range(sp.iterations):
+                d = sample_edt(edt, origin, self.res, x + t * cx, y + t * cy)
+                hit = d < stop
+                done |= hit
+                t_free = np.where(done, t_free, t)
+                # a nearest-cell lookup can be off by ~0.7 cell: step a little less than the distance
+                t = np.where(done, t, t + np.maximum(d - 0.7 * self.res, 0.5 * self.res))
+                done |= t >= sp.range
+                if done.all():
+                    break
+            near = (t < sp.range) & ~final
+            if not sp.exact or not near.any():
                 break
-        near = t < sp.range
-        if sp.exact and near.any():
             # sphere tracing stops anywhere in the last free cell (up to a cell short of the wall): walk the
             # cells from just behind that point and take where the ray enters the first occupied one
             ii, jj = np.nonzero(near)
             start = np.maximum(t_free[ii, jj], t[ii, jj] - 2.0 * self.res)
-            exact = grid_ray_entry(edt, ii, origin, self.res, x[ii, 0], y[ii, 0], cx[ii, jj], cy[ii, jj], start)
-            t[ii, jj] = np.where(np.isfinite(exact), exact, t[ii, jj])  # no cell found: keep the short reading
+            last = rnd == rounds - 1
+            # the last round walks as far as the range reaches (a segment of length L crosses at most
+            # sqrt(2) L / res + 2 cells), so a ray still without a cell there has no return
+            cells = int(np.ceil(1.5 * sp.range / self.res)) + 2 if last else 12
+            exact, end = grid_ray_entry(edt, ii, origin, self.res, x[ii, 0], y[ii, 0], cx[ii, jj], cy[ii, jj], start,
+                                        max_cells=cells, return_end=True)
+            found = np.isfinite(exact)
+            t[ii[found], jj[found]] = exact[found]
+            final[ii[found], jj[found]] = True
+            miss = ~found
+            if last:
+                t[ii[miss], jj[miss]] = np.inf
+            else:
+                # the trace stopped beside a corner the ray only grazes (the distance field is under 0.6 cell
+                # there, but no cell on the ray is occupied): trace on from where the walk ended. Keeping
+                # the short reading put phantom points up to 5 cm inside door openings (3 % of the beams
+                # in the generated houses)
+                t[ii[miss], jj[miss]] = end[miss]
+                t_free[ii[miss], jj[miss]] = end[miss]
+                done[ii[miss], jj[miss]] = end[miss] >= sp.range
         ranges = np.where(t < sp.range, t, np.inf)
         # people: exact ray-disc intersection
         if self.p_on[envs].any():
