@@ -7,7 +7,9 @@ then shorter time). Run: ``nice .venv/bin/python benchmarks/tune_dwa.py [EPISODE
 ``--safety`` runs the pass made when the training world's scan became exact
 (it had read walls 0-5 cm short, which padded every clearance): the tuned
 weights at a minimum clearance of 1.5, 2 and 3 cm, on all five benchmark
-bodies (results in ``benchmarks/results/dwa_tuning_exact_scan.json``).
+bodies (results in ``benchmarks/results/dwa_tuning_exact_scan.json``); run again after the scan stopped
+reading short beside corners a beam only grazes, with the same choice
+(``benchmarks/results/dwa_tuning_corner_scan.json``).
 """
 
 from __future__ import annotations

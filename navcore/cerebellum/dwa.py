@@ -39,7 +39,8 @@ class DWAConfig:
     horizon_max: float = 3.5  # s
     # m, minimum admissible clearance. Tuned: 0.03 beat 0.06 (0.85 vs 0.60 success); with the exact scan
     # (benchmarks/tune_dwa.py --safety, 5 bodies x 20 episodes) 0.015 got 0.93 success (1 collision),
-    # 0.02 and 0.03 0.89 (none)
+    # 0.02 and 0.03 0.89 (none); again after the scan stopped reading short beside grazed corners: 0.015 0.91
+    # (none), 0.02 0.87, 0.03 0.85 (benchmarks/results/dwa_tuning_corner_scan.json)
     safety: float = 0.015
     clearance_cap: float = 0.5  # m; more clearance than this earns nothing
     w_progress: float = 1.0
