@@ -1,6 +1,8 @@
 """The training world: ray casts, footprint contact and episodes on known maps."""
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -58,22 +60,15 @@ def test_scan_reads_an_oblique_wall_exactly_not_a_cell_short(exact):
         assert e.mean() < -0.02 and e.min() < -0.05
 
 
-def _first_entry(occ, res, x, y, ang, max_range, step=0.0005):
-    """Brute force: the range at which a ray first enters an occupied cell (fine steps), inf if none."""
-    t = np.arange(0.0, max_range, step)
-    i = np.floor((y + t * math.sin(ang)) / res).astype(int)
-    j = np.floor((x + t * math.cos(ang)) / res).astype(int)
-    inside = (i >= 0) & (i < occ.shape[0]) & (j >= 0) & (j < occ.shape[1])
-    hit = ~inside | occ[np.clip(i, 0, occ.shape[0] - 1), np.clip(j, 0, occ.shape[1] - 1)]
-    k = np.flatnonzero(hit)
-    return t[k[0]] if len(k) else np.inf
-
-
 def test_scan_has_no_phantom_points_beside_a_door_jamb():
     """A beam that grazes a door jamb's corner (within the sphere trace's stopping distance, 0.6 cell) but
     misses it reads the wall it does reach: every range is the brute-force first entry into an occupied
     cell. The trace used to keep its short reading there, a point up to 5 cm inside the opening, which
     made a 0.95 m door look 0.87 m wide to a 0.8 m wide robot."""
+    # the brute-force march the scan benchmark checks against
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from scan_exactness import first_entry
+
     res = 0.05
     occ = np.zeros((140, 140), bool)
     occ[:2], occ[-2:], occ[:, :2], occ[:, -2:] = True, True, True, True
@@ -86,8 +81,8 @@ def test_scan_has_no_phantom_points_beside_a_door_jamb():
         x, y, yaw = rng.uniform(3.1, 3.85), rng.uniform(3.8, 4.4), rng.uniform(-math.pi, math.pi)
         w.pose[0] = (x, y, yaw)
         r = w.scan()[0]
-        for a, got in zip(yaw + w.beam_angles, r, strict=True):
-            truth = _first_entry(occ, res, x, y, a, 8.0)
+        march = first_entry(occ, res, (0.0, 0.0), x, y, yaw + w.beam_angles, 8.0, step=0.0005)
+        for a, got, truth in zip(yaw + w.beam_angles, r, march, strict=True):
             if np.isfinite(truth):
                 worst = max(worst, abs(got - truth))
             # beams that pass within 3 cm of a jamb corner are the ones the trace used to stop at

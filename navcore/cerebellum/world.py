@@ -152,51 +152,45 @@ class BatchWorld:
         x, y, yaw = (self.pose[envs, k][:, None] for k in range(3))
         ang = yaw + self.beam_angles[None, :]
         cx, cy = np.cos(ang), np.sin(ang)
-        edt, origin = self.edt[envs], self.origin[envs]
-        t = np.zeros_like(ang)
-        t_free = np.zeros_like(ang)  # the last sample known to be in free space
-        done = np.zeros(ang.shape, dtype=bool)
-        final = np.zeros(ang.shape, dtype=bool)  # finished on an occupied cell's edge
-        stop = 0.6 * self.res
+        # every beam as one flat ray: its world (index into self.edt), origin and direction
+        beams = ang.shape[1]
+        env = np.repeat(envs, beams)
+        ox, oy = np.repeat(x[:, 0], beams), np.repeat(y[:, 0], beams)
+        fx, fy = cx.ravel(), cy.ravel()
+        out = np.full(env.shape, np.inf)
+        active = np.arange(env.size)  # rays still being traced
+        t = np.zeros(env.size)
         rounds = 3 if sp.exact else 1
         for rnd in range(rounds):
-            for _ in range(sp.iterations):
-                d = sample_edt(edt, origin, self.res, x + t * cx, y + t * cy)
-                hit = d < stop
-                done |= hit
-                t_free = np.where(done, t_free, t)
-                # a nearest-cell lookup can be off by ~0.7 cell: step a little less than the distance
-                t = np.where(done, t, t + np.maximum(d - 0.7 * self.res, 0.5 * self.res))
-                done |= t >= sp.range
-                if done.all():
-                    break
-            near = (t < sp.range) & ~final
-            if not sp.exact or not near.any():
+            a = active
+            ta, t_free = self._trace(env[a], ox[a], oy[a], fx[a], fy[a], t[a])
+            near = ta < sp.range
+            if not sp.exact:
+                out[a[near]] = ta[near]
                 break
             # sphere tracing stops anywhere in the last free cell (up to a cell short of the wall): walk the
             # cells from just behind that point and take where the ray enters the first occupied one
-            ii, jj = np.nonzero(near)
-            start = np.maximum(t_free[ii, jj], t[ii, jj] - 2.0 * self.res)
+            k = a[near]
+            if not len(k):
+                break
+            start = np.maximum(t_free[near], ta[near] - 2.0 * self.res)
             last = rnd == rounds - 1
             # the last round walks as far as the range reaches (a segment of length L crosses at most
             # sqrt(2) L / res + 2 cells), so a ray still without a cell there has no return
             cells = int(np.ceil(1.5 * sp.range / self.res)) + 2 if last else 12
-            exact, end = grid_ray_entry(edt, ii, origin, self.res, x[ii, 0], y[ii, 0], cx[ii, jj], cy[ii, jj], start,
+            exact, end = grid_ray_entry(self.edt, env[k], self.origin, self.res, ox[k], oy[k], fx[k], fy[k], start,
                                         max_cells=cells, return_end=True)
             found = np.isfinite(exact)
-            t[ii[found], jj[found]] = exact[found]
-            final[ii[found], jj[found]] = True
-            miss = ~found
-            if last:
-                t[ii[miss], jj[miss]] = np.inf
-            else:
-                # the trace stopped beside a corner the ray only grazes (the distance field is under 0.6 cell
-                # there, but no cell on the ray is occupied): trace on from where the walk ended. Keeping
-                # the short reading put phantom points up to 5 cm inside door openings (3 % of the beams
-                # in the generated houses)
-                t[ii[miss], jj[miss]] = end[miss]
-                t_free[ii[miss], jj[miss]] = end[miss]
-                done[ii[miss], jj[miss]] = end[miss] >= sp.range
+            out[k[found]] = exact[found]
+            # the trace stopped beside a corner the ray only grazes (the distance field is under 0.6 cell
+            # there, but no cell on the ray is occupied): trace on from where the walk ended (only those
+            # rays). Keeping the short reading put phantom points up to 5 cm inside door openings (3 % of
+            # the beams in the generated houses)
+            miss = ~found & (end < sp.range)
+            active, t[k[miss]] = k[miss], end[miss]
+            if not len(active):
+                break
+        t = out.reshape(ang.shape)
         ranges = np.where(t < sp.range, t, np.inf)
         # people: exact ray-disc intersection
         if self.p_on[envs].any():
@@ -213,6 +207,32 @@ class BatchWorld:
             ranges = ranges + rng.normal(0.0, sp.noise, ranges.shape)
             ranges = np.maximum(ranges, 0.0)
         return ranges
+
+    def _trace(self, env: np.ndarray, x: np.ndarray, y: np.ndarray, cx: np.ndarray, cy: np.ndarray,
+               t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sphere-trace flat rays (world ``env``, origin x, y, unit direction cx, cy) from range ``t`` until the
+        distance field is under 0.6 cell or the scan's range is passed; (where each stopped, the last range
+        known to be in free space). Unconverged rays stop where the step budget ran out."""
+        sp = self.scan_spec
+        _, h, w = self.edt.shape
+        ox, oy = self.origin[env, 0], self.origin[env, 1]
+        stop = 0.6 * self.res
+        t = t.copy()
+        t_free = t.copy()
+        done = t >= sp.range
+        for _ in range(sp.iterations):
+            j = np.floor((x + t * cx - ox) / self.res).astype(np.int64)
+            i = np.floor((y + t * cy - oy) / self.res).astype(np.int64)
+            inside = (i >= 0) & (i < h) & (j >= 0) & (j < w)
+            d = np.where(inside, self.edt[env, np.clip(i, 0, h - 1), np.clip(j, 0, w - 1)], -1.0)  # as sample_edt
+            done |= d < stop
+            t_free = np.where(done, t_free, t)
+            # a nearest-cell lookup can be off by ~0.7 cell: step a little less than the distance
+            t = np.where(done, t, t + np.maximum(d - 0.7 * self.res, 0.5 * self.res))
+            done |= t >= sp.range
+            if done.all():
+                break
+        return t, t_free
 
     def scan_points(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Robot-frame (phi, d) of the beams; d = inf where no return."""
